@@ -1,0 +1,85 @@
+# ejcosim — build, test and benchmark the FMI 2.0 co-simulation FMUs of the TV800.
+#
+#   make            set up .venv, build the FMUs, run the main job (figures under out/)
+#   make test       the test suite (what CI runs)
+#   make fmus       build fmus/*.fmu          make bench   benchmarks (prints figures)
+#   make generate   regenerate the robot model C code and the nominal parameter header
+#   make lint       ruff                      make clean   remove build products
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export PYTHONPATH := $(CURDIR)/python
+
+MODELS := ElasticJointRobot
+CC ?= cc
+WARN := -Wall -Wextra -Wpedantic -Werror
+CFLAGS_FMU := -std=c99 -O2 $(WARN) -fPIC -fvisibility=hidden
+# FMI 2.0 headers come from the installed fmpy package, never from a copy in this repository.
+FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
+
+COMMON_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmu_common.c fmu_src/common/linalg.c
+COMMON_HDR := $(wildcard fmu_src/common/*.h)
+ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamics_gen.c
+ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h)
+INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model
+
+.PHONY: all setup fmus test test-fast bench generate lint clean main
+all: main
+
+setup: $(STAMP)
+$(STAMP): requirements.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -r requirements.txt
+	touch $@
+
+fmus: $(STAMP) $(MODELS:%=fmus/%.fmu)
+
+# Per model: host generator -> modelDescription.xml + guid.h + docs; shared library; sources/.
+define MODEL_RULES
+$(1)_SRC := $$(wildcard fmu_src/$(1)/*.c)
+$(1)_HDR := $$(wildcard fmu_src/$(1)/*.h)
+$(1)_ALLSRC := $$(COMMON_SRC) $$(ROBOT_SRC) $$($(1)_SRC)
+$(1)_DEPS := $$($(1)_ALLSRC) fmu_src/common/gen_model_description.c $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) $(STAMP)
+
+build/$(1)/gen_model_description: $$($(1)_DEPS)
+	@mkdir -p $$(@D)
+	$$(CC) -std=c99 -O1 $$(WARN) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
+	  fmu_src/common/gen_model_description.c $$(filter-out fmu_src/common/fmi2_cs.c,$$($(1)_ALLSRC)) -lm
+
+build/$(1)/fmu/modelDescription.xml: build/$(1)/gen_model_description
+	@mkdir -p build/$(1)/fmu/documentation build/$(1)/fmu/sources build/$(1)/fmu/binaries/linux64
+	$$< $$@ build/$(1)/guid.h build/$(1)/fmu/documentation/index.html $$(notdir $$($(1)_ALLSRC))
+
+build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu_src/common/exports.map
+	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -o $$@ $$($(1)_ALLSRC) \
+	  -Wl,--version-script=fmu_src/common/exports.map -lm
+
+fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so
+	rm -rf build/$(1)/fmu/sources && mkdir -p build/$(1)/fmu/sources fmus
+	cp $$($(1)_ALLSRC) $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) build/$(1)/guid.h build/$(1)/fmu/sources/
+	$(PY) -m ejcosim.fmu_pack build/$(1)/fmu $$@
+endef
+$(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
+
+main: fmus
+	$(PY) -m ejcosim plant-report --out out
+
+test: fmus
+	$(PY) -m pytest -q tests
+
+bench: fmus
+	$(PY) -m ejcosim.bench
+
+generate: $(STAMP)
+	$(PY) -m ejcosim.model.codegen
+	$(PY) -m ejcosim.model.nominal_fit --header-only
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check python tests
+
+clean:
+	rm -rf build fmus out

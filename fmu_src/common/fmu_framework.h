@@ -1,0 +1,180 @@
+/*
+ * fmu_framework.h — the FMI 2.0 co-simulation framework shared by every FMU of the package.
+ *
+ * A model declares its variables once, in an X-macro table (its variables.h):
+ *
+ *   #define MODEL_VARIABLES(S, A) \
+ *     S(Real, gravity, parameter, fixed, exact, "m/s2", 0.0, 100.0, "gravity acceleration") \
+ *     A(Real, u, 6, input, continuous, none, "V", -FMU_INF, FMU_INF, "motor current reference")
+ *
+ * S(...) is a scalar, A(type, name, n, ...) an array expanded to name[1]..name[n] (FMI
+ * "structured" naming). From that one table the framework expands the model's variable struct,
+ * the value-reference enum and the run-time variable table (FMU_VARIABLE_TABLE below); the host
+ * tool gen_model_description.c writes modelDescription.xml (units, start values = compiled
+ * defaults, ModelStructure, GUID = hash of the description) from the same table. Nobody types a
+ * value reference.
+ *
+ * The model's memory (its variables, at offset 0, followed by its internal state) is one flat
+ * block without pointers, so an FMU state is a copy of it.
+ */
+#ifndef FMU_FRAMEWORK_H
+#define FMU_FRAMEWORK_H
+
+#include <math.h>
+#include <stddef.h>
+
+#include "fmi2Functions.h"
+
+/* ---------------------------------------------------------------- variable table expansion */
+
+/** Unbounded min/max in the variable table. */
+#define FMU_INF HUGE_VAL
+
+/** C type of each FMI base type. */
+#define FMU_CT_Real double
+#define FMU_CT_Integer int
+#define FMU_CT_Boolean int
+
+/** Struct field of a scalar / array variable. */
+#define FMU_FIELD_S(type, name, ...) FMU_CT_##type name;
+#define FMU_FIELD_A(type, name, n, ...) FMU_CT_##type name[n];
+
+/** Value-reference enumerators: VR_name is the first element, arrays take n consecutive ones. */
+#define FMU_VR_S(type, name, ...) VR_##name,
+#define FMU_VR_A(type, name, n, ...) VR_##name, VR_##name##_last_ = VR_##name + (n) - 1,
+
+/** Run-time table rows (struct FMUVariable) of a scalar / array variable. */
+#define FMU_INFO_S(type, name, caus, vari, init, unit, lo, hi, desc)                         \
+    {#name, FMU_##type, 0, VR_##name, offsetof(ModelVariables, name), FMU_CAUS_##caus,        \
+     FMU_VAR_##vari, FMU_INIT_##init, unit, lo, hi, desc},
+#define FMU_INFO_A(type, name, n, caus, vari, init, unit, lo, hi, desc)                      \
+    {#name, FMU_##type, n, VR_##name, offsetof(ModelVariables, name), FMU_CAUS_##caus,        \
+     FMU_VAR_##vari, FMU_INIT_##init, unit, lo, hi, desc},
+
+/** Declares `ModelVariables` and the `VR_*` enum from a model's table macro. */
+#define FMU_DECLARE_VARIABLES(TABLE)                                                         \
+    typedef struct ModelVariables {                                                           \
+        TABLE(FMU_FIELD_S, FMU_FIELD_A)                                                       \
+    } ModelVariables;                                                                         \
+    enum { TABLE(FMU_VR_S, FMU_VR_A) VR_COUNT_ }
+
+/** Defines the const run-time table `name[]` (struct FMUVariable) from the model's table. */
+#define FMU_VARIABLE_TABLE(TABLE, name) static const FMUVariable name[] = {TABLE(FMU_INFO_S, FMU_INFO_A)}
+
+/** FMI base type of a variable. */
+typedef enum { FMU_Real, FMU_Integer, FMU_Boolean } FMUType;
+
+/** FMI causality. */
+typedef enum {
+    FMU_CAUS_parameter,
+    FMU_CAUS_calculatedParameter,
+    FMU_CAUS_input,
+    FMU_CAUS_output,
+    FMU_CAUS_local
+} FMUCausality;
+
+/** FMI variability. */
+typedef enum { FMU_VAR_constant, FMU_VAR_fixed, FMU_VAR_tunable, FMU_VAR_discrete, FMU_VAR_continuous } FMUVariability;
+
+/** FMI initial attribute (`none`: attribute omitted, as for inputs). */
+typedef enum { FMU_INIT_none, FMU_INIT_exact, FMU_INIT_approx, FMU_INIT_calculated } FMUInitial;
+
+/** One row of the variable table: a scalar, or an array of `count` elements. */
+typedef struct FMUVariable {
+    const char *name;          /**< variable name without index */
+    FMUType type;              /**< FMI base type */
+    int count;                 /**< 0: scalar; n > 0: array name[1]..name[n] */
+    unsigned vr;               /**< value reference of the first element */
+    size_t offset;             /**< byte offset of the field in the model's variable struct */
+    FMUCausality causality;    /**< FMI causality */
+    FMUVariability variability; /**< FMI variability */
+    FMUInitial initial;        /**< FMI initial attribute */
+    const char *unit;          /**< unit name (see units.h), "" for dimensionless/none */
+    double min;                /**< smallest legal value (-FMU_INF: unbounded) */
+    double max;                /**< largest legal value (FMU_INF: unbounded) */
+    const char *description;   /**< one-line description with its meaning */
+} FMUVariable;
+
+/* ---------------------------------------------------------------- instance and model info */
+
+struct FMUInstance;
+
+/** What a model gives the framework: its identity, variable table and callbacks. */
+typedef struct ModelInfo {
+    const char *identifier;      /**< modelIdentifier = FMU folder = .fmu file name */
+    const char *description;     /**< one-paragraph model description (for the XML and docs) */
+    const FMUVariable *vars;     /**< the variable table */
+    size_t nvars;                /**< rows in vars */
+    unsigned nvr;                /**< number of value references (0 … nvr-1) */
+    size_t model_size;           /**< bytes of the model memory (variables at offset 0) */
+    int outputs_feedthrough;     /**< 1: outputs depend directly on inputs at a communication point */
+    double default_stop_time;    /**< DefaultExperiment stopTime (s) */
+    double default_step;         /**< DefaultExperiment stepSize (s) */
+    /** Sets every variable to its default (the XML start value) and the internal state to zero. */
+    void (*set_defaults)(void *model);
+    /** Checks the parameters and computes the initial state (fmi2ExitInitializationMode). */
+    fmi2Status (*initialize)(struct FMUInstance *inst, void *model, double t0);
+    /** Advances the model from t to t + h (s); t and h come from the master. */
+    fmi2Status (*do_step)(struct FMUInstance *inst, void *model, double t, double h);
+    /** Computes the outputs from the current state and inputs (called before a get when dirty). */
+    fmi2Status (*update_outputs)(struct FMUInstance *inst, void *model);
+} ModelInfo;
+
+/** FMI 2.0 co-simulation states (bit mask values, so allowed-call sets are masks). */
+typedef enum {
+    FMU_START = 1 << 0,          /**< not yet instantiated (never stored in an instance) */
+    FMU_INSTANTIATED = 1 << 1,   /**< after fmi2Instantiate / fmi2Reset */
+    FMU_INIT_MODE = 1 << 2,      /**< between Enter- and ExitInitializationMode */
+    FMU_STEP_COMPLETE = 1 << 3,  /**< initialised, ready for fmi2DoStep */
+    FMU_STEP_FAILED = 1 << 4,    /**< a step failed (not used: failures are errors) */
+    FMU_TERMINATED = 1 << 5,     /**< after fmi2Terminate */
+    FMU_ERROR = 1 << 6           /**< after any fmi2Error */
+} FMUPhase;
+
+/** Log categories, in the order of <LogCategories>; bit i of the log mask enables category i. */
+typedef enum { FMU_LOG_ERROR = 0, FMU_LOG_WARNING = 1, FMU_LOG_EVENTS = 2, FMU_LOG_CALLS = 3, FMU_NLOG = 4 } FMULogCategory;
+
+/** Names and descriptions of the log categories. */
+extern const char *const FMU_LOG_NAMES[FMU_NLOG];
+extern const char *const FMU_LOG_DESCRIPTIONS[FMU_NLOG];
+
+/** One FMU instance: framework bookkeeping plus the model memory. No pointers into shared state. */
+typedef struct FMUInstance {
+    const ModelInfo *info;           /**< the model (const, shared by all instances) */
+    fmi2CallbackFunctions cb;        /**< the importer's callbacks (copied at instantiation) */
+    char *name;                      /**< instance name (owned) */
+    unsigned log_mask;               /**< enabled log categories (bit per FMULogCategory) */
+    FMUPhase phase;                  /**< current FMI state */
+    double t0;                       /**< start time from fmi2SetupExperiment (s) */
+    double time;                     /**< current communication point (s) */
+    int dirty;                       /**< 1: outputs must be recomputed before the next get */
+    void *model;                     /**< model memory: info->model_size bytes */
+} FMUInstance;
+
+/** Logs through the importer's callback if category `cat` is enabled (printf-style format). */
+void fmu_log(const FMUInstance *inst, FMULogCategory cat, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/** Logs an error message (category logStatusError) and returns fmi2Error. */
+fmi2Status fmu_error(const FMUInstance *inst, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/** Checks a value about to be set against its table row; returns fmi2Error with a message if bad. */
+fmi2Status fmu_check_value(const FMUInstance *inst, const FMUVariable *var, int element, double value);
+
+/** Writes the full FMI name of element k of var ("name" or "name[k+1]") into buf; returns buf. */
+const char *fmu_full_name(const FMUVariable *var, int k, char *buf, size_t n);
+
+/** Finds the table row holding value reference `vr`, and the element index within it. */
+const FMUVariable *fmu_find_variable(const ModelInfo *info, unsigned vr, int *element);
+
+/** The model's information (defined once in each model.c). */
+extern const ModelInfo MODEL_INFO;
+
+#endif /* FMU_FRAMEWORK_H */
