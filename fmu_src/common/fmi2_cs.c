@@ -88,14 +88,18 @@ static void *addr(const FMUInstance *inst, const FMUVariable *var, int k)
     return (char *)inst->model + var->offset + (size_t)k * size;
 }
 
-/** Brings the outputs up to date before a get. */
+/**
+ * Brings the outputs up to date before a get. In initialization mode the initial unknowns are
+ * computed from the current parameters (the model's initialize is idempotent and runs again at
+ * fmi2ExitInitializationMode).
+ */
 static fmi2Status refresh(FMUInstance *inst)
 {
     fmi2Status s = fmi2OK;
-    if (inst->dirty && inst->phase != FMU_ERROR && inst->phase != FMU_INSTANTIATED) {
-        s = inst->info->update_outputs(inst, inst->model);
-        if (s < fmi2Error) inst->dirty = 0;
-    }
+    if (!inst->dirty || inst->phase == FMU_ERROR || inst->phase == FMU_INSTANTIATED) return fmi2OK;
+    if (inst->phase == FMU_INIT_MODE) s = inst->info->initialize(inst, inst->model, inst->t0);
+    if (s < fmi2Error) s = inst->info->update_outputs(inst, inst->model);
+    if (s < fmi2Error) inst->dirty = 0;
     return s;
 }
 
@@ -130,10 +134,17 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
                              size_t nvr, void *value)
 {
     size_t i;
-    fmi2Status s;
+    fmi2Status s = fmi2OK;
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
-    s = refresh(inst);
-    if (s >= fmi2Error) return s;
+    for (i = 0; i < nvr; i++) { /* outputs requested: bring them up to date first */
+        int k;
+        const FMUVariable *var = fmu_find_variable(inst->info, vr[i], &k);
+        if (var && (var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter)) {
+            s = refresh(inst);
+            if (s >= fmi2Error) return s;
+            break;
+        }
+    }
     for (i = 0; i < nvr; i++) {
         int k;
         const FMUVariable *var = lookup(inst, func, vr[i], type, &k);
@@ -141,7 +152,7 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
         if (type == FMU_Real) ((double *)value)[i] = *(const double *)addr(inst, var, k);
         else ((int *)value)[i] = *(const int *)addr(inst, var, k);
     }
-    return fmi2OK;
+    return s;
 }
 
 /** Shared body of fmi2SetReal/Integer/Boolean; all values are checked before any is stored. */

@@ -1,0 +1,218 @@
+"""An FMI 2.0 co-simulation FMU addressed by variable names, over fmpy.
+
+Two levels, as in fmpy: :attr:`FMU.slave` is fmpy's raw ``FMU2Slave`` (the C signatures);
+:class:`FMU` adds names, arrays (``"theta_M"`` means ``theta_M[1]..theta_M[6]``), typed get/set,
+time kept as ``t0 + k·h`` and errors that name the instance, the FMI call and the FMU's message.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.logging import addLoggerProxy
+
+__all__ = ["FMU", "FMUError", "Variable"]
+
+
+class FMUError(RuntimeError):
+    """An FMI call failed; the message names the instance, the call and the FMU's log message."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A scalar variable of the model description."""
+
+    name: str  #: full name, e.g. ``theta_M[1]``
+    vr: int  #: value reference
+    type: str  #: ``Real``, ``Integer`` or ``Boolean``
+    causality: str  #: FMI causality
+    variability: str  #: FMI variability
+    unit: str | None  #: unit name, None if dimensionless
+    start: str | None  #: start value as written in the XML
+
+
+class FMU:
+    """One instance of a co-simulation FMU.
+
+    ``path``: the ``.fmu`` file; ``name``: instance name; ``logging``: enable all log categories
+    (errors are always recorded in :attr:`messages`). Use as a context manager or call :meth:`free`.
+    """
+
+    def __init__(self, path: str | Path, name: str | None = None, logging: bool = False) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path}: no such FMU (run `make fmus`)")
+        self.md = read_model_description(str(self.path))
+        self.name = name or self.md.coSimulation.modelIdentifier
+        self._dir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
+        self.variables: dict[str, Variable] = {
+            v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
+                             v.declaredType.unit if v.declaredType else v.unit, v.start)
+            for v in self.md.modelVariables
+        }
+        #: (category, message) of every message the FMU logged.
+        self.messages: list[tuple[str, str]] = []
+
+        def log(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+            self.messages.append((category.decode(), message.decode()))
+
+        # the FMU's variadic logger goes through fmpy's C proxy, which formats the message
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self._callbacks))
+        self.slave: FMU2Slave | None = FMU2Slave(
+            guid=self.md.guid, unzipDirectory=self._dir,
+            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        try:
+            self.slave.instantiate(loggingOn=logging, callbacks=self._callbacks)
+        except Exception:
+            msgs = "; ".join(m for _, m in self.messages)
+            raise FMUError(f"{self.name}: fmi2Instantiate failed: {msgs}") from None
+        self.t0 = 0.0
+        self.k = 0
+        self.h = 0.0
+
+    # ------------------------------------------------------------------ names
+
+    def names(self, name: str) -> list[str]:
+        """Full scalar names of ``name``: itself if scalar, ``name[1]..name[n]`` if an array."""
+        if name in self.variables:
+            return [name]
+        out = []
+        k = 1
+        while f"{name}[{k}]" in self.variables:
+            out.append(f"{name}[{k}]")
+            k += 1
+        if not out:
+            raise KeyError(f"{self.path.name}: no variable named {name!r}")
+        return out
+
+    def vrs(self, names: str | Iterable[str]) -> list[int]:
+        """Value references of the (array-expanded) names."""
+        if isinstance(names, str):
+            names = [names]
+        return [self.variables[n].vr for name in names for n in self.names(name)]
+
+    def _call(self, what: str, fn: Any, *args: Any) -> Any:
+        """Run an fmpy call, turning failures into :class:`FMUError` with the FMU's last message."""
+        before = len(self.messages)
+        try:
+            return fn(*args)
+        except Exception as exc:
+            msgs = "; ".join(m for _, m in self.messages[before:]) or str(exc)
+            raise FMUError(f"{self.name}: {what} failed: {msgs}") from None
+
+    # ------------------------------------------------------------------ values
+
+    def set(self, values: Mapping[str, Any] | None = None, **kw: Any) -> None:
+        """Set variables by name; an array name takes a sequence (one value per element)."""
+        items = dict(values or {}, **kw)
+        for name, value in items.items():
+            full = self.names(name)
+            vals = np.atleast_1d(np.asarray(value)).ravel()
+            if len(vals) != len(full):
+                raise ValueError(f"{name}: {len(full)} value(s) expected, got {len(vals)}")
+            kind = self.variables[full[0]].type
+            vrs = [self.variables[n].vr for n in full]
+            if kind == "Real":
+                self._call(f"fmi2SetReal({name})", self.slave.setReal, vrs, [float(v) for v in vals])
+            elif kind == "Integer":
+                self._call(f"fmi2SetInteger({name})", self.slave.setInteger, vrs, [int(v) for v in vals])
+            else:
+                self._call(f"fmi2SetBoolean({name})", self.slave.setBoolean, vrs, [bool(v) for v in vals])
+
+    def get(self, name: str) -> np.ndarray | float:
+        """Value of a scalar (float/int/bool) or an array (numpy array) by name."""
+        full = self.names(name)
+        kind = self.variables[full[0]].type
+        vrs = [self.variables[n].vr for n in full]
+        getter = {"Real": self.slave.getReal, "Integer": self.slave.getInteger,
+                  "Boolean": self.slave.getBoolean}[kind]
+        vals = self._call(f"fmi2Get{kind}({name})", getter, vrs)
+        if name in self.variables:
+            return vals[0]
+        return np.array(vals, dtype=float if kind == "Real" else int)
+
+    # ------------------------------------------------------------------ simulation
+
+    def initialize(self, start_time: float = 0.0, **values: Any) -> None:
+        """Set start values, then SetupExperiment, Enter- and ExitInitializationMode."""
+        if values:
+            self.set(values)
+        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)
+        self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
+        self.t0 = start_time
+        self.k = 0
+
+    @property
+    def time(self) -> float:
+        """Current communication point t0 + k·h (s)."""
+        return self.t0 + self.k * self.h if self.h else self.t0
+
+    def step(self, h: float, n: int = 1) -> None:
+        """Do ``n`` communication steps of ``h`` (s); time is t0 + k·h, never a running sum."""
+        if self.h and h != self.h:
+            # a new step size: restart the count from the current time
+            self.t0, self.k = self.time, 0
+        self.h = h
+        for _ in range(n):
+            t = self.t0 + self.k * h
+            self._call(f"fmi2DoStep(t={t:.9g})", self.slave.doStep, t, h)
+            self.k += 1
+
+    def get_state(self) -> tuple[Any, tuple[float, int, float]]:
+        """An FMU state (fmi2GetFMUstate), together with the master's clock."""
+        return self._call("fmi2GetFMUstate", self.slave.getFMUState), (self.t0, self.k, self.h)
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state` (fmi2SetFMUstate) and the master's clock."""
+        s, clock = state
+        self._call("fmi2SetFMUstate", self.slave.setFMUState, s)
+        self.t0, self.k, self.h = clock
+
+    def serialize(self, state: Any) -> bytes:
+        """Serialize a state from :meth:`get_state` to bytes."""
+        return bytes(self._call("fmi2SerializeFMUstate", self.slave.serializeFMUstate, state[0]))
+
+    def deserialize(self, data: bytes, clock: tuple[float, int, float]) -> Any:
+        """A state from bytes written by :meth:`serialize` (with the clock it was taken at)."""
+        return self._call("fmi2DeSerializeFMUstate", self.slave.deSerializeFMUstate, data), clock
+
+    def reset(self) -> None:
+        """fmi2Reset: back to the instantiated state with default values."""
+        self._call("fmi2Reset", self.slave.reset)
+        self.t0, self.k, self.h = 0.0, 0, 0.0
+
+    def free(self) -> None:
+        """Terminate if possible, free the instance and remove the extracted files."""
+        if self.slave is not None:
+            try:
+                self.slave.terminate()
+            except Exception:
+                pass
+            self.slave.freeInstance()
+            self.slave = None
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+    def __enter__(self) -> "FMU":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.free()
