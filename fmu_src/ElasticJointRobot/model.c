@@ -96,7 +96,7 @@ static void model_set_defaults(void *mem)
     m->v.gravity = 9.81;
     m->v.n_substeps = 4;
     m->v.friction_model = 1;
-    m->v.omega_c = 0.03;
+    m->v.omega_c = 0.0075; /* converged to 1 % (tests/test_plant.py); needs n_substeps >= 32 */
     m->v.encoder_counts = 0;
     m->v.omega_M_max = 1.0e4;
     m->v.omega_L_max = 100.0;

@@ -78,7 +78,7 @@
     S(Integer, friction_model, parameter, fixed, exact, "", 1, 2,                                          \
       "Coulomb friction: 1 stick-slip with exact stop events (default), 2 smooth f_M tanh(omega/omega_c)") \
     S(Real, omega_c, parameter, fixed, exact, "rad/s", 1e-9, FMU_INF,                                      \
-      "velocity scale of the smooth friction model (friction_model = 2)")                                 \
+      "velocity scale of the smooth friction model (friction_model = 2; stiff: use n_substeps >= 32)")                                 \
     S(Integer, encoder_counts, parameter, fixed, exact, "", 0, 1073741824,                                 \
       "encoder counts per motor revolution (0: no quantisation)")                                         \
     S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
