@@ -30,10 +30,11 @@ INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model
 all: main
 
 setup: $(STAMP)
-$(STAMP): requirements.txt
+$(STAMP): requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -r requirements.txt
+	$(VENV)/bin/pip install -q --no-deps -e .
 	touch $@
 
 fmus: $(STAMP) $(MODELS:%=fmus/%.fmu)
@@ -68,7 +69,7 @@ $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
 main: fmus
 	$(PY) -m ejcosim plant-report --out out
 
-test: fmus
+test: fmus lint
 	$(PY) -m pytest -q tests
 
 bench: fmus

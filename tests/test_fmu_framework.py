@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import BUILD, ROOT, fmu_path
-from fmpy.validation import validate_fmu
-
 from ejcosim.fmu import FMU, FMUError
+from fmpy.validation import validate_fmu
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 
@@ -264,8 +263,8 @@ def test_logging_silent_when_off_and_by_category(model: str) -> None:
         n = len(f.messages)
         f.step(0.00025, 2)
         assert len(f.messages) == n
-        with pytest.raises(Exception):
-            f.slave.setDebugLogging(True, ["noSuchCategory"])
+        with pytest.raises(FMUError, match="unknown log category"):
+            f._call("fmi2SetDebugLogging", f.slave.setDebugLogging, True, ["noSuchCategory"])
         assert "unknown log category" in f.messages[-1][1]
 
 

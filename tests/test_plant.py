@@ -9,7 +9,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import SHARED
-
 from ejcosim.fmu import FMU, FMUError
 from ejcosim.model.parameters import ALL_BASE_NAMES
 from ejcosim.model.pinocchio_reference import PinocchioArm
@@ -293,3 +292,19 @@ def test_encoder_quantisation(plant_path) -> None:
         th = f.get("theta_M")
         assert np.allclose(th / res, np.round(th / res), atol=1e-6)
         assert np.all(np.abs(th - f.get("q0") / f.get("n_G")) < res)
+
+
+def test_resonances_at_identification_posture(plant_path) -> None:
+    """The linearised FMU's six FRF frequencies vs the paper's (all within 5 %), and the FMU's
+    own simulated FRF peaks at the linearised resonances."""
+    from ejcosim.plant_analysis import resonance_table
+
+    rows = resonance_table(plant_path)
+    print("\n  freq   paper  linearised  simulated  deviation")
+    for r in rows:
+        print(f"  {r['name']}  {r['paper_Hz']:5.1f}  {r['linearised_Hz']:9.2f}  {r['simulated_Hz']:9.2f}"
+              f"  {r['deviation_percent']:+6.1f} %")
+    for r in rows:
+        assert abs(r["deviation_percent"]) <= 5.0, r
+        if r["name"].startswith("f_P"):  # clear peaks: the simulation confirms the linearisation
+            assert abs(r["simulated_Hz"] / r["linearised_Hz"] - 1) <= 0.03, r

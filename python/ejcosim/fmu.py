@@ -10,9 +10,10 @@ from __future__ import annotations
 import ctypes
 import shutil
 import tempfile
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -211,7 +212,7 @@ class FMU:
             self.slave = None
             shutil.rmtree(self._dir, ignore_errors=True)
 
-    def __enter__(self) -> "FMU":
+    def __enter__(self) -> FMU:
         return self
 
     def __exit__(self, *exc: object) -> None:
