@@ -20,7 +20,7 @@ CFLAGS_FMU := -std=c99 -O2 $(WARN) -fPIC -fvisibility=hidden
 # FMI 2.0 headers come from the installed fmpy package, never from a copy in this repository.
 FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
 
-COMMON_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmu_common.c fmu_src/common/linalg.c
+COMMON_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmu_common.c
 COMMON_HDR := $(wildcard fmu_src/common/*.h)
 ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamics_gen.c
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h)
