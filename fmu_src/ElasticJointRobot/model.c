@@ -13,7 +13,8 @@
  * while the torque on it is at most f_M; a sliding motor whose velocity reaches zero inside a
  * sub-step is stopped at the (interpolated) instant and the rest of the sub-step integrated in
  * the new mode. friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
- * M_L, c_L + g_L and the tip kinematics come from the generated robot model (robot_model.h).
+ * The equations themselves live in robot_model/elastic_joint.c (shared with the controller's
+ * observer); M_L, c_L + g_L and the tip kinematics come from the generated robot model.
  */
 #include <math.h>
 #include <string.h>
@@ -21,6 +22,7 @@
 #include "fmu_framework.h"
 #include "linalg.h"
 #include "nominal_parameters.h"
+#include "elastic_joint.h"
 #include "robot_model.h"
 #include "variables.h"
 
@@ -28,25 +30,20 @@ FMU_DECLARE_VARIABLES(ELASTIC_JOINT_ROBOT_VARIABLES);
 FMU_VARIABLE_TABLE(ELASTIC_JOINT_ROBOT_VARIABLES, VARIABLES);
 
 /** Number of joints. */
-#define NJ 6
+#define NJ EJ_NJ
 /** Number of continuous states: th_M, th'_M, th_L, th'_L (6 each). */
-#define NX 24
-/** Offsets of the state groups in x. */
-#define XM 0   /* motor angles th_M (rad) */
-#define WM 6   /* motor velocities th'_M (rad/s) */
-#define XL 12  /* link angles th_L (rad) */
-#define WL 18  /* link velocities th'_L (rad/s) */
-/** Largest number of friction stop events handled within one sub-step. */
-#define MAX_EVENTS 24
+#define NX EJ_NX
+#define XM EJ_XM /* motor angles th_M (rad) */
+#define WM EJ_WM /* motor velocities th'_M (rad/s) */
+#define XL EJ_XL /* link angles th_L (rad) */
+#define WL EJ_WL /* link velocities th'_L (rad/s) */
 /** Pi. */
 #define PI 3.14159265358979323846
 
 /** Internal state of the plant (after the variables in model memory; plain data, no pointers). */
 typedef struct ModelState {
-    double x[NX];       /**< continuous state: th_M, th'_M (rad, rad/s), th_L, th'_L (rad, rad/s) */
-    int stuck[NJ];      /**< 1: motor held at rest by friction or brake (friction_model 1) */
-    double pi[RM_NPI];  /**< the 36 base parameters gathered from the variables (ALL_BASE_NAMES order) */
-    long long n_events; /**< friction stop events so far (diagnostics) */
+    EJParams p; /**< model parameters, gathered from the variables at initialisation */
+    EJState st; /**< continuous state and friction modes */
 } ModelState;
 
 /** The model memory: variables at offset 0 (as the framework requires), then the state. */
@@ -103,172 +100,44 @@ static void model_set_defaults(void *mem)
     m->v.check_workspace = 1;
 }
 
-/** Gathers the 36 base parameters from their variables, in robot-model order. */
-static void gather_pi(Model *m)
+/** Gathers the model parameters from the variables (fixed after initialisation). */
+static void gather_parameters(Model *m)
 {
+    EJParams *p = &m->s.p;
     int i;
-    for (i = 0; i < RM_NPI; i++) m->s.pi[i] = *base_param(m, i);
+    for (i = 0; i < RM_NPI; i++) p->pi[i] = *base_param(m, i);
+    memcpy(p->m_M, m->v.m_M, sizeof p->m_M);
+    memcpy(p->k_G, m->v.k_G, sizeof p->k_G);
+    memcpy(p->d_M, m->v.d_M, sizeof p->d_M);
+    memcpy(p->d_L, m->v.d_L, sizeof p->d_L);
+    memcpy(p->d_G, m->v.d_G, sizeof p->d_G);
+    memcpy(p->f_M, m->v.f_M, sizeof p->f_M);
+    memcpy(p->n_G, m->v.n_G, sizeof p->n_G);
+    memcpy(p->e, m->v.e, sizeof p->e);
+    p->gravity = m->v.gravity;
+    p->friction_model = m->v.friction_model;
+    p->omega_c = m->v.omega_c;
 }
 
-/* ---------------------------------------------------------------- equations */
-
-/** Gear torque tau_G (link side, N m) of every joint at state x. */
-static void gear_torque(const Model *m, const double *x, double *tauG)
+/** The current inputs as the model's input struct. */
+static void gather_inputs(const Model *m, EJInput *in)
 {
-    int i;
-    for (i = 0; i < NJ; i++)
-        tauG[i] = m->v.k_G[i] * (m->v.n_G[i] * x[XM + i] - x[XL + i]) +
-                  m->v.d_G[i] * (m->v.n_G[i] * x[WM + i] - x[WL + i]);
-}
-
-/**
- * Right-hand side dx/dt of eqs. (1)-(2) at state x.
- * lock[i]: motor i held (brake or stick: th'_M = th''_M = 0); s[i]: direction of its Coulomb
- * friction when sliding (friction_model 1).
- * Returns 0, or -1 if M_L(th_L) is not positive definite.
- */
-static int rhs(const Model *m, const double *x, const int *lock, const double *s, double *dx)
-{
-    double M[RM_NJ * RM_NJ], h[RM_NJ], tauG[NJ], b[NJ];
-    int i;
-    gear_torque(m, x, tauG);
-    for (i = 0; i < NJ; i++) { /* (1) motor side */
-        double fr;
-        if (lock[i]) {
-            dx[XM + i] = 0.0;
-            dx[WM + i] = 0.0;
-            continue;
-        }
-        fr = m->v.friction_model == 2 ? m->v.f_M[i] * tanh(x[WM + i] / m->v.omega_c) : m->v.f_M[i] * s[i];
-        dx[XM + i] = x[WM + i];
-        dx[WM + i] = (m->v.e[i] * m->v.u[i] - m->v.d_M[i] * x[WM + i] - fr - m->v.n_G[i] * tauG[i]) / m->v.m_M[i];
-    }
-    /* (2) link side: M_L th''_L = tau_G + tau_dist - (c_L + g_L) - D_L th'_L */
-    rm_dynamics(x + XL, x + WL, m->s.pi, m->v.gravity, M, h);
-    for (i = 0; i < NJ; i++) b[i] = tauG[i] + m->v.tau_dist[i] - h[i] - m->v.d_L[i] * x[WL + i];
-    if (la_cholesky(M, NJ) != 0) return -1;
-    la_cholesky_solve(M, NJ, b);
-    for (i = 0; i < NJ; i++) {
-        dx[XL + i] = x[WL + i];
-        dx[WL + i] = b[i];
-    }
-    return 0;
+    memcpy(in->u, m->v.u, sizeof in->u);
+    memcpy(in->brake, m->v.brake, sizeof in->brake);
+    memcpy(in->tau_dist, m->v.tau_dist, sizeof in->tau_dist);
 }
 
 /** Reports M_L not positive definite at the link posture q, naming it and the smallest eigenvalue. */
 static fmi2Status not_pd(FMUInstance *inst, const Model *m, const double *q, const char *where)
 {
     double M[RM_NJ * RM_NJ];
-    rm_mass(q, m->s.pi, M);
+    rm_mass(q, m->s.p.pi, M);
     return fmu_error(inst,
                      "%s: the link inertia matrix M_L is not positive definite at theta_L = [%.4g, %.4g, %.4g, %.4g, "
                      "%.4g, %.4g] deg (smallest eigenvalue %.4g kg m^2): the base parameters are not physically "
                      "consistent",
                      where, q[0] * 180 / PI, q[1] * 180 / PI, q[2] * 180 / PI, q[3] * 180 / PI, q[4] * 180 / PI,
                      q[5] * 180 / PI, la_sym_min_eig(M, NJ));
-}
-
-/** One classical RK4 step of length dt from x to x1 with fixed friction modes. Returns rhs's code. */
-static int rk4(const Model *m, const double *x, double dt, const int *lock, const double *s, double *x1)
-{
-    double k1[NX], k2[NX], k3[NX], k4[NX], y[NX];
-    int i;
-    if (rhs(m, x, lock, s, k1)) return -1;
-    for (i = 0; i < NX; i++) y[i] = x[i] + 0.5 * dt * k1[i];
-    if (rhs(m, y, lock, s, k2)) return -1;
-    for (i = 0; i < NX; i++) y[i] = x[i] + 0.5 * dt * k2[i];
-    if (rhs(m, y, lock, s, k3)) return -1;
-    for (i = 0; i < NX; i++) y[i] = x[i] + dt * k3[i];
-    if (rhs(m, y, lock, s, k4)) return -1;
-    for (i = 0; i < NX; i++) x1[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    return 0;
-}
-
-/**
- * Friction modes at state x (stick-slip model): updates stuck[] (breakaway when the torque on a
- * motor at rest exceeds f_M) and sets lock[] and the sliding direction s[].
- */
-static void friction_modes(const Model *m, const double *x, int *stuck, int *lock, double *s)
-{
-    double tauG[NJ];
-    int i;
-    gear_torque(m, x, tauG);
-    for (i = 0; i < NJ; i++) {
-        s[i] = 0.0;
-        lock[i] = 0;
-        if (m->v.brake[i]) {
-            stuck[i] = 1;
-            lock[i] = 1;
-            continue;
-        }
-        if (m->v.friction_model == 2) {
-            stuck[i] = 0;
-            continue;
-        }
-        if (!stuck[i] && x[WM + i] == 0.0) stuck[i] = 1;
-        if (stuck[i]) {
-            /* torque on the motor at rest, without friction (th'_M = 0: no d_M term) */
-            double tau = m->v.e[i] * m->v.u[i] - m->v.n_G[i] * tauG[i];
-            if (fabs(tau) > m->v.f_M[i]) {
-                stuck[i] = 0; /* breakaway */
-                s[i] = tau > 0 ? 1.0 : -1.0;
-            } else {
-                lock[i] = 1;
-            }
-        } else {
-            s[i] = x[WM + i] > 0 ? 1.0 : -1.0;
-        }
-    }
-}
-
-/**
- * Advances the state by one sub-step dt (s). With the stick-slip model, every motor stop inside
- * the sub-step is an event: the step is cut at the instant the velocity crosses zero (linear
- * interpolation between the sub-step's ends), the motor stopped, and the rest integrated in the
- * new mode.
- */
-static int substep(Model *m, double dt)
-{
-    double rem = dt;
-    int events = 0;
-    while (rem > 0.0) {
-        int lock[NJ], i, kmin = -1;
-        double s[NJ], x1[NX], frac = 2.0;
-        friction_modes(m, m->s.x, m->s.stuck, lock, s);
-        for (i = 0; i < NJ; i++)
-            if (lock[i]) m->s.x[WM + i] = 0.0;
-        if (rk4(m, m->s.x, rem, lock, s, x1)) return -1;
-        if (m->v.friction_model == 1)
-            for (i = 0; i < NJ; i++) {
-                double w0 = m->s.x[WM + i] * s[i], w1 = x1[WM + i] * s[i], fr;
-                if (lock[i] || m->v.f_M[i] <= 0.0 || w1 > 0.0) continue;
-                fr = w0 > 0.0 ? w0 / (w0 - w1) : 0.5; /* just broke away and turned back: bisect */
-                if (fr < frac) {
-                    frac = fr;
-                    kmin = i;
-                }
-            }
-        if (kmin < 0 || events >= MAX_EVENTS) {
-            memcpy(m->s.x, x1, sizeof x1);
-            if (kmin >= 0) /* event budget spent: stop every motor that reversed */
-                for (i = 0; i < NJ; i++)
-                    if (!lock[i] && m->v.f_M[i] > 0.0 && x1[WM + i] * s[i] <= 0.0) {
-                        m->s.x[WM + i] = 0.0;
-                        m->s.stuck[i] = 1;
-                    }
-            return 0;
-        }
-        events++;
-        m->s.n_events++;
-        if (frac > 0.0) {
-            if (rk4(m, m->s.x, frac * rem, lock, s, x1)) return -1;
-            memcpy(m->s.x, x1, sizeof x1);
-        }
-        m->s.x[WM + kmin] = 0.0; /* the motor stops here */
-        m->s.stuck[kmin] = 1;
-        rem -= frac * rem;
-    }
-    return 0;
 }
 
 /* ---------------------------------------------------------------- initialisation */
@@ -307,44 +176,20 @@ static fmi2Status check_workspace(FMUInstance *inst, const Model *m)
                         q[0] = 0.0;
                         for (j = 1; j < NJ; j++)
                             q[j] = JOINT_LIMITS[j][0] + f[idx[j - 1]] * (JOINT_LIMITS[j][1] - JOINT_LIMITS[j][0]);
-                        rm_mass(q, m->s.pi, M);
+                        rm_mass(q, m->s.p.pi, M);
                         if (la_cholesky(M, NJ) != 0) return not_pd(inst, m, q, "check_workspace");
                     }
     return fmi2OK;
 }
 
-/**
- * Static equilibrium of the sagged links (SPEC 3.3): solves K_G (q0 - th_L) = g_L(th_L) by
- * Newton's method with the analytic gravity Jacobian. Result in m->s.x[XL..].
- */
+/** Static equilibrium of the sagged links (SPEC 3.3), into the link part of the state. */
 static fmi2Status static_equilibrium(FMUInstance *inst, Model *m)
 {
-    double *q = m->s.x + XL, r = 0.0;
-    int it, i, j;
-    memcpy(q, m->v.q0, sizeof(double) * NJ);
-    for (it = 0; it < 50; it++) {
-        double g[NJ], J[NJ * NJ], F[NJ], step = 0.0;
-        rm_gravity(q, m->s.pi, m->v.gravity, g);
-        rm_gravity_jacobian(q, m->s.pi, m->v.gravity, J);
-        for (i = 0; i < NJ; i++) {
-            F[i] = -(m->v.k_G[i] * (m->v.q0[i] - q[i]) - g[i]); /* Newton: J_F dq = -F */
-            for (j = 0; j < NJ; j++) J[i * NJ + j] = -J[i * NJ + j] - (i == j ? m->v.k_G[i] : 0.0);
-        }
-        if (la_lu_solve(J, NJ, F) != 0) return fmu_error(inst, "static equilibrium: singular Jacobian");
-        for (i = 0; i < NJ; i++) {
-            q[i] += F[i];
-            step = fmax(step, fabs(F[i]));
-        }
-        if (step < 1e-15) break;
-    }
-    {
-        double g[NJ];
-        rm_gravity(q, m->s.pi, m->v.gravity, g);
-        for (i = 0; i < NJ; i++) r = fmax(r, fabs(m->v.k_G[i] * (m->v.q0[i] - q[i]) - g[i]));
-    }
+    double r;
+    int it = ej_static_equilibrium(&m->s.p, m->v.q0, m->s.st.x + XL, &r);
     if (!(r < 1e-9)) return fmu_error(inst, "static equilibrium not found (residual %g N m)", r);
     fmu_log(inst, FMU_LOG_EVENTS, "static equilibrium after %d Newton iterations, residual %.3g N m, sag of joint 2 %.4g mrad",
-            it + 1, r, (m->v.q0[1] - q[1]) * 1e3);
+            it, r, (m->v.q0[1] - m->s.st.x[XL + 1]) * 1e3);
     return fmi2OK;
 }
 
@@ -356,17 +201,16 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
     int i;
     (void)t0;
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
-    gather_pi(m);
-    memset(m->s.x, 0, sizeof m->s.x);
+    gather_parameters(m);
+    memset(&m->s.st, 0, sizeof m->s.st);
     if (m->v.check_workspace && check_workspace(inst, m) != fmi2OK) return fmi2Error;
     if (static_equilibrium(inst, m) != fmi2OK) return fmi2Error;
-    rm_mass(m->s.x + XL, m->s.pi, M);
-    if (la_cholesky(M, NJ) != 0) return not_pd(inst, m, m->s.x + XL, "initialisation");
+    rm_mass(m->s.st.x + XL, m->s.p.pi, M);
+    if (la_cholesky(M, NJ) != 0) return not_pd(inst, m, m->s.st.x + XL, "initialisation");
     for (i = 0; i < NJ; i++) {
-        m->s.x[XM + i] = m->v.q0[i] / m->v.n_G[i];
-        m->s.stuck[i] = 1; /* motors at rest */
+        m->s.st.x[XM + i] = m->v.q0[i] / m->v.n_G[i];
+        m->s.st.stuck[i] = 1; /* motors at rest */
     }
-    m->s.n_events = 0;
     return fmi2OK;
 }
 
@@ -376,15 +220,16 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 static fmi2Status check_state(FMUInstance *inst, const Model *m, double t)
 {
     int i;
+    const double *x = m->s.st.x;
     for (i = 0; i < NX; i++)
-        if (!isfinite(m->s.x[i])) return fmu_error(inst, "t = %.6f s: the state diverged (non-finite value)", t);
+        if (!isfinite(x[i])) return fmu_error(inst, "t = %.6f s: the state diverged (non-finite value)", t);
     for (i = 0; i < NJ; i++) {
-        if (fabs(m->s.x[WM + i]) > m->v.omega_M_max)
+        if (fabs(x[WM + i]) > m->v.omega_M_max)
             return fmu_error(inst, "t = %.6f s: the state diverged: |omega_M[%d]| = %g > omega_M_max = %g rad/s", t, i + 1,
-                             fabs(m->s.x[WM + i]), m->v.omega_M_max);
-        if (fabs(m->s.x[WL + i]) > m->v.omega_L_max)
+                             fabs(x[WM + i]), m->v.omega_M_max);
+        if (fabs(x[WL + i]) > m->v.omega_L_max)
             return fmu_error(inst, "t = %.6f s: the state diverged: |omega_L[%d]| = %g > omega_L_max = %g rad/s", t, i + 1,
-                             fabs(m->s.x[WL + i]), m->v.omega_L_max);
+                             fabs(x[WL + i]), m->v.omega_L_max);
     }
     return fmi2OK;
 }
@@ -395,10 +240,12 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     Model *m = (Model *)mem;
     const int n = m->v.n_substeps;
     const double dt = h / n;
+    EJInput in;
     int k;
+    gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
         double tk = t + k * dt;
-        if (substep(m, dt) != 0) return not_pd(inst, m, m->s.x + XL, "fmi2DoStep");
+        if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return not_pd(inst, m, m->s.st.x + XL, "fmi2DoStep");
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
     return fmi2OK;
@@ -408,28 +255,31 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
 static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
 {
     Model *m = (Model *)mem;
+    const double *x = m->s.st.x;
     double dx[NX], tauG[NJ], s[NJ], qm[NJ];
     int lock[NJ], stuck[NJ], i;
-    memcpy(stuck, m->s.stuck, sizeof stuck);
-    friction_modes(m, m->s.x, stuck, lock, s);
-    if (rhs(m, m->s.x, lock, s, dx) != 0) return not_pd(inst, m, m->s.x + XL, "outputs");
-    gear_torque(m, m->s.x, tauG);
+    EJInput in;
+    gather_inputs(m, &in);
+    memcpy(stuck, m->s.st.stuck, sizeof stuck);
+    ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
+    if (ej_rhs(&m->s.p, &in, x, lock, s, dx) != 0) return not_pd(inst, m, x + XL, "outputs");
+    ej_gear_torque(&m->s.p, x, tauG);
     for (i = 0; i < NJ; i++) {
-        double th = m->s.x[XM + i];
+        double th = x[XM + i];
         if (m->v.encoder_counts > 0) {
             double res = 2.0 * PI / m->v.encoder_counts;
             th = res * floor(th / res);
         }
         m->v.theta_M[i] = th;
-        m->v.omega_M[i] = m->s.x[WM + i];
-        m->v.theta_L[i] = m->s.x[XL + i];
-        m->v.omega_L[i] = m->s.x[WL + i];
-        m->v.torsion[i] = m->v.n_G[i] * m->s.x[XM + i] - m->s.x[XL + i];
+        m->v.omega_M[i] = lock[i] ? 0.0 : x[WM + i];
+        m->v.theta_L[i] = x[XL + i];
+        m->v.omega_L[i] = x[WL + i];
+        m->v.torsion[i] = m->v.n_G[i] * x[XM + i] - x[XL + i];
         m->v.tau_G[i] = tauG[i];
         m->v.motor_stuck[i] = lock[i];
-        qm[i] = m->v.n_G[i] * m->s.x[XM + i];
+        qm[i] = m->v.n_G[i] * x[XM + i];
     }
-    rm_tip(m->s.x + XL, m->s.x + WL, dx + WL, m->v.tcp, m->v.p_tip, m->v.v_tip, m->v.a_tip);
+    rm_tip(x + XL, x + WL, dx + WL, m->v.tcp, m->v.p_tip, m->v.v_tip, m->v.a_tip);
     rm_tip_position(qm, m->v.tcp, m->v.p_motor_tip);
     return fmi2OK;
 }

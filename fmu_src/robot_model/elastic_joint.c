@@ -1,0 +1,174 @@
+/*
+ * elastic_joint.c — the elastic-joint robot model, eqs. (1)-(2) (see elastic_joint.h).
+ */
+#include <math.h>
+#include <string.h>
+
+#include "elastic_joint.h"
+#include "linalg.h"
+
+/** Largest number of friction stop events handled within one sub-step. */
+#define MAX_EVENTS 24
+
+void ej_gear_torque(const EJParams *p, const double *x, double tauG[EJ_NJ])
+{
+    int i;
+    for (i = 0; i < EJ_NJ; i++) /* tau_G = K_G (n_G th_M - th_L) + D_G (n_G th'_M - th'_L) */
+        tauG[i] = p->k_G[i] * (p->n_G[i] * x[EJ_XM + i] - x[EJ_XL + i]) +
+                  p->d_G[i] * (p->n_G[i] * x[EJ_WM + i] - x[EJ_WL + i]);
+}
+
+int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
+           double dx[EJ_NX])
+{
+    double M[RM_NJ * RM_NJ], h[RM_NJ], tauG[EJ_NJ], b[EJ_NJ];
+    int i;
+    ej_gear_torque(p, x, tauG);
+    for (i = 0; i < EJ_NJ; i++) { /* (1) motor side: m_M th''_M = e u - d_M th'_M - f_M sgn - n_G tau_G */
+        double fr;
+        if (lock[i]) {
+            dx[EJ_XM + i] = 0.0;
+            dx[EJ_WM + i] = 0.0;
+            continue;
+        }
+        fr = p->friction_model == 2 ? p->f_M[i] * tanh(x[EJ_WM + i] / p->omega_c) : p->f_M[i] * s[i];
+        dx[EJ_XM + i] = x[EJ_WM + i];
+        dx[EJ_WM + i] = (p->e[i] * in->u[i] - p->d_M[i] * x[EJ_WM + i] - fr - p->n_G[i] * tauG[i]) / p->m_M[i];
+    }
+    /* (2) link side: M_L th''_L = tau_G + tau_dist - (c_L + g_L) - D_L th'_L */
+    rm_dynamics(x + EJ_XL, x + EJ_WL, p->pi, p->gravity, M, h);
+    for (i = 0; i < EJ_NJ; i++) b[i] = tauG[i] + in->tau_dist[i] - h[i] - p->d_L[i] * x[EJ_WL + i];
+    if (la_cholesky(M, EJ_NJ) != 0) return -1;
+    la_cholesky_solve(M, EJ_NJ, b);
+    for (i = 0; i < EJ_NJ; i++) {
+        dx[EJ_XL + i] = x[EJ_WL + i];
+        dx[EJ_WL + i] = b[i];
+    }
+    return 0;
+}
+
+/** One classical RK4 step of length dt from x to x1 with fixed friction modes. */
+static int rk4(const EJParams *p, const EJInput *in, const double *x, double dt, const int *lock, const double *s,
+               double *x1)
+{
+    double k1[EJ_NX], k2[EJ_NX], k3[EJ_NX], k4[EJ_NX], y[EJ_NX];
+    int i;
+    if (ej_rhs(p, in, x, lock, s, k1)) return -1;
+    for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k1[i];
+    if (ej_rhs(p, in, y, lock, s, k2)) return -1;
+    for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k2[i];
+    if (ej_rhs(p, in, y, lock, s, k3)) return -1;
+    for (i = 0; i < EJ_NX; i++) y[i] = x[i] + dt * k3[i];
+    if (ej_rhs(p, in, y, lock, s, k4)) return -1;
+    for (i = 0; i < EJ_NX; i++) x1[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    return 0;
+}
+
+void ej_friction_modes(const EJParams *p, const EJInput *in, const double *x, int stuck[EJ_NJ], int lock[EJ_NJ],
+                       double s[EJ_NJ])
+{
+    double tauG[EJ_NJ];
+    int i;
+    ej_gear_torque(p, x, tauG);
+    for (i = 0; i < EJ_NJ; i++) {
+        s[i] = 0.0;
+        lock[i] = 0;
+        if (in->brake[i]) {
+            stuck[i] = 1;
+            lock[i] = 1;
+            continue;
+        }
+        if (p->friction_model == 2) {
+            stuck[i] = 0;
+            continue;
+        }
+        if (!stuck[i] && x[EJ_WM + i] == 0.0) stuck[i] = 1;
+        if (stuck[i]) {
+            /* torque on the motor at rest, without friction (th'_M = 0: no d_M term) */
+            double tau = p->e[i] * in->u[i] - p->n_G[i] * tauG[i];
+            if (fabs(tau) > p->f_M[i]) {
+                stuck[i] = 0; /* breakaway */
+                s[i] = tau > 0 ? 1.0 : -1.0;
+            } else {
+                lock[i] = 1;
+            }
+        } else {
+            s[i] = x[EJ_WM + i] > 0 ? 1.0 : -1.0;
+        }
+    }
+}
+
+/*
+ * With the stick-slip model every motor stop inside the sub-step is an event: the step is cut
+ * at the instant the velocity crosses zero (linear interpolation between the sub-step's ends),
+ * the motor stopped, and the rest integrated in the new mode.
+ */
+int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
+{
+    double rem = dt;
+    int events = 0;
+    while (rem > 0.0) {
+        int lock[EJ_NJ], i, kmin = -1;
+        double s[EJ_NJ], x1[EJ_NX], frac = 2.0;
+        ej_friction_modes(p, in, st->x, st->stuck, lock, s);
+        for (i = 0; i < EJ_NJ; i++)
+            if (lock[i]) st->x[EJ_WM + i] = 0.0;
+        if (rk4(p, in, st->x, rem, lock, s, x1)) return -1;
+        if (p->friction_model == 1)
+            for (i = 0; i < EJ_NJ; i++) {
+                double w0 = st->x[EJ_WM + i] * s[i], w1 = x1[EJ_WM + i] * s[i], fr;
+                if (lock[i] || p->f_M[i] <= 0.0 || w1 > 0.0) continue;
+                fr = w0 > 0.0 ? w0 / (w0 - w1) : 0.5; /* just broke away and turned back: bisect */
+                if (fr < frac) {
+                    frac = fr;
+                    kmin = i;
+                }
+            }
+        if (kmin < 0 || events >= MAX_EVENTS) {
+            memcpy(st->x, x1, sizeof x1);
+            if (kmin >= 0) /* event budget spent: stop every motor that reversed */
+                for (i = 0; i < EJ_NJ; i++)
+                    if (!lock[i] && p->f_M[i] > 0.0 && x1[EJ_WM + i] * s[i] <= 0.0) {
+                        st->x[EJ_WM + i] = 0.0;
+                        st->stuck[i] = 1;
+                    }
+            return 0;
+        }
+        events++;
+        st->n_events++;
+        if (frac > 0.0) {
+            if (rk4(p, in, st->x, frac * rem, lock, s, x1)) return -1;
+            memcpy(st->x, x1, sizeof x1);
+        }
+        st->x[EJ_WM + kmin] = 0.0; /* the motor stops here */
+        st->stuck[kmin] = 1;
+        rem -= frac * rem;
+    }
+    return 0;
+}
+
+int ej_static_equilibrium(const EJParams *p, const double q0[EJ_NJ], double thL[EJ_NJ], double *residual)
+{
+    double g[EJ_NJ], r = 0.0;
+    int it, i, j;
+    memcpy(thL, q0, sizeof(double) * EJ_NJ);
+    for (it = 0; it < 50; it++) {
+        double J[EJ_NJ * EJ_NJ], F[EJ_NJ], step = 0.0;
+        rm_gravity(thL, p->pi, p->gravity, g);
+        rm_gravity_jacobian(thL, p->pi, p->gravity, J);
+        for (i = 0; i < EJ_NJ; i++) { /* F = K_G (q0 - th_L) - g_L(th_L); Newton: J_F dq = -F */
+            F[i] = -(p->k_G[i] * (q0[i] - thL[i]) - g[i]);
+            for (j = 0; j < EJ_NJ; j++) J[i * EJ_NJ + j] = -J[i * EJ_NJ + j] - (i == j ? p->k_G[i] : 0.0);
+        }
+        if (la_lu_solve(J, EJ_NJ, F) != 0) break;
+        for (i = 0; i < EJ_NJ; i++) {
+            thL[i] += F[i];
+            step = fmax(step, fabs(F[i]));
+        }
+        if (step < 1e-15) break;
+    }
+    rm_gravity(thL, p->pi, p->gravity, g);
+    for (i = 0; i < EJ_NJ; i++) r = fmax(r, fabs(p->k_G[i] * (q0[i] - thL[i]) - g[i]));
+    *residual = r;
+    return it + 1;
+}
