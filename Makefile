@@ -13,7 +13,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export PYTHONPATH := $(CURDIR)/python
 
-MODELS := ElasticJointRobot
+# every folder of fmu_src/ with a variable table is an FMU (override: make fmus MODELS="...")
+MODELS ?= $(sort $(notdir $(patsubst %/variables.h,%,$(wildcard fmu_src/*/variables.h))))
 CC ?= cc
 WARN := -Wall -Wextra -Wpedantic -Werror
 CFLAGS_FMU := -std=c99 -O2 $(WARN) -fPIC -fvisibility=hidden

@@ -13,8 +13,8 @@ FMUS = ROOT / "fmus"
 BUILD = ROOT / "build"
 sys.path.insert(0, str(ROOT / "python"))
 
-#: The FMUs of the package (one folder under fmu_src/ each).
-MODELS = ["ElasticJointRobot"]
+#: The FMUs of the package: every folder of fmu_src/ with a variable table (as in the Makefile).
+MODELS = sorted(p.parent.name for p in (ROOT / "fmu_src").glob("*/variables.h"))
 
 
 def fmu_path(model: str) -> Path:
