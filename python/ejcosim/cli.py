@@ -56,6 +56,48 @@ def plant_report(out: Path, fmu: Path) -> int:
     return 0
 
 
+def parse_assignment(text: str) -> tuple[str, str, object]:
+    """``Component.variable=value`` → (component, variable, value); value: bool, int, float or a
+    comma-separated list of numbers (for an array variable)."""
+    lhs, sep, rhs = text.partition("=")
+    comp, dot, var = lhs.partition(".")
+    if not sep or not dot or not comp or not var:
+        raise ValueError(f"--set {text!r}: expected Component.variable=value")
+    def one(v: str) -> object:
+        low = v.strip().lower()
+        if low in ("true", "false"):
+            return low == "true"
+        try:
+            return int(v)
+        except ValueError:
+            try:
+                return float(v)
+            except ValueError:
+                raise ValueError(f"--set {text!r}: {v!r} is not a number or true/false") from None
+    parts = rhs.split(",")
+    return comp, var, one(parts[0]) if len(parts) == 1 else [one(v) for v in parts]
+
+
+def simulate_command(a: argparse.Namespace) -> int:
+    """Run the closed loop with the fmpy master and write the chosen outputs as CSV."""
+    from .master import MasterError, default_system, write_csv
+
+    params: dict[str, dict[str, object]] = {}
+    for text in a.set or []:
+        comp, var, value = parse_assignment(text)
+        params.setdefault(comp, {})[var] = value
+    outputs = a.output or ["ElasticJointRobot.p_tip", "ElasticJointRobot.theta_M", "MotionController.u"]
+    try:
+        result = default_system(a.fmu_dir, a.algorithm).run(a.stop_time, params, outputs,
+                                                            progress=a.progress)
+    except MasterError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    path = write_csv(result, a.csv)
+    print(f"wrote {path} ({len(result)} rows, {len(result.dtype.names) - 1} outputs)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the command."""
     p = argparse.ArgumentParser(prog="python -m ejcosim", description=__doc__)
@@ -64,9 +106,25 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     r.add_argument("--fmu", type=Path, default=ROOT / "fmus" / "ElasticJointRobot.fmu",
                    help="the plant FMU (default: fmus/ElasticJointRobot.fmu)")
+    s = sub.add_parser("simulate", help="run the closed loop (trajectory, controller, plant), fmpy master")
+    s.add_argument("--stop-time", type=float, default=4.0, help="simulated time (s, default 4)")
+    s.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
+    s.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                   help="parameter before initialisation, e.g. MotionController.enable_TVFB=false")
+    s.add_argument("--output", action="append", metavar="COMP.VAR", help="variable to record (repeatable)")
+    s.add_argument("--csv", type=Path, default=Path("out/simulation.csv"), help="result file")
+    s.add_argument("--fmu-dir", type=Path, default=None, help="folder of the .fmu files (default: fmus/)")
+    s.add_argument("--progress", action="store_true", help="show a progress bar")
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
+    if a.command == "simulate":
+        a.csv.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            return simulate_command(a)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
     return 2
 
 

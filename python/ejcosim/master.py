@@ -1,0 +1,348 @@
+"""The fixed-step co-simulation master over fmpy (SPEC section 7).
+
+Loads FMUs, connects outputs to inputs by name, and steps them at a fixed communication step h
+(0.25 ms by default) with time t = t0 + k·h:
+
+- ``gauss-seidel`` (default): the components step one after the other in ``order``; each takes
+  its inputs from the latest outputs of its sources just before its own step. With the order
+  trajectory → controller → plant, the plant integrates [t, t+h] with the command the controller
+  computed from the measurements at t.
+- ``jacobi``: every component takes its inputs from the outputs at t, then all step (the
+  fixed-step algorithm of libcosim).
+
+Initial values are propagated in initialization mode (outputs → inputs, in order, twice) and
+again after it. The hot loop calls the FMI functions through ctypes on preallocated value
+reference and value arrays: one fmi2GetReal per connected source group writes straight into the
+destination's input buffer, one fmi2SetReal and one fmi2DoStep per component, one fmi2GetReal per
+recorded component into the preallocated result row — no Python objects per step.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+import time as _time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .fmu import FMU, FMUError
+
+__all__ = ["Connection", "Master", "MasterError", "ROOT", "default_system", "simulate"]
+
+ROOT = Path(__file__).resolve().parents[2]
+#: The paper's control period and the default communication step (s).
+STEP = 0.00025
+
+
+class MasterError(RuntimeError):
+    """A co-simulation failed: the message names the component, the FMI call and the time."""
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``src.src_var`` (an output) feeds ``dst.dst_var`` (an input); array names expand by index."""
+
+    src: str  #: source component name
+    src_var: str  #: output variable (scalar name or array base name)
+    dst: str  #: destination component name
+    dst_var: str  #: input variable
+
+
+@dataclass
+class _Component:
+    """Run-time data of one component: the FMU and its preallocated call buffers."""
+
+    name: str
+    fmu: FMU
+    in_vr: Any = None  #: ctypes uint array of all connected Real input value references
+    in_val: Any = None  #: ctypes double array of their values
+    groups: list[tuple[Any, Any, int, Any]] = field(default_factory=list)
+    #: (source component, source vr array, count, pointer into in_val) per connected source
+    rec_vr: Any = None  #: vr array of the recorded outputs
+    rec_n: int = 0  #: number of recorded outputs
+    rec_col: int = 0  #: first column of the recorded outputs in the result
+
+
+def _call_error(comp: _Component, call: str, t: float) -> MasterError:
+    msgs = [m for _, m in comp.fmu.messages[-3:]]
+    return MasterError(f"{comp.name}: {call} at t = {t:.6f} s failed: {'; '.join(msgs) or 'no message'}")
+
+
+class Master:
+    """A fixed-step master for FMUs wired by name.
+
+    ``components``: name → ``.fmu`` path; ``connections``: the wiring; ``order``: step order
+    (default: the order of ``components``); ``step``: communication step h (s);
+    ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``.
+    """
+
+    def __init__(self, components: Mapping[str, str | Path], connections: Sequence[Connection],
+                 order: Sequence[str] | None = None, step: float = STEP,
+                 algorithm: str = "gauss-seidel") -> None:
+        if algorithm not in ("gauss-seidel", "jacobi"):
+            raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
+        if not step > 0:
+            raise ValueError(f"step must be > 0, got {step}")
+        self.paths = {n: Path(p) for n, p in components.items()}
+        self.connections = list(connections)
+        self.order = list(order or components)
+        if sorted(self.order) != sorted(components):
+            raise ValueError(f"order {self.order} must list each component once: {list(components)}")
+        for c in self.connections:
+            for comp in (c.src, c.dst):
+                if comp not in components:
+                    raise ValueError(f"connection {c}: unknown component {comp!r}")
+        self.step = step
+        self.algorithm = algorithm
+
+    # ------------------------------------------------------------------ set-up
+
+    def _load(self, parameters: Mapping[str, Mapping[str, Any]]) -> dict[str, _Component]:
+        comps: dict[str, _Component] = {}
+        try:
+            for name in self.order:
+                comps[name] = _Component(name, FMU(self.paths[name], name))
+            for name, values in parameters.items():
+                if name not in comps:
+                    raise MasterError(f"parameters for unknown component {name!r} "
+                                      f"(components: {', '.join(comps)})")
+                for var, value in values.items():
+                    try:
+                        comps[name].fmu.set({var: value})
+                    except KeyError:
+                        raise MasterError(f"{name}: no variable named {var!r}") from None
+                    except FMUError as e:
+                        raise MasterError(str(e)) from None
+        except BaseException:
+            for c in comps.values():
+                c.fmu.free()
+            raise
+        return comps
+
+    def _wire(self, comps: dict[str, _Component]) -> None:
+        """Expand the connections into per-destination buffers and per-source groups."""
+        for comp in comps.values():  # C signatures of the calls of the hot loop
+            dll = comp.fmu.slave.dll
+            for fn in (dll.fmi2GetReal, dll.fmi2SetReal):
+                fn.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                               ctypes.POINTER(ctypes.c_double)]
+                fn.restype = ctypes.c_int
+            dll.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+            dll.fmi2DoStep.restype = ctypes.c_int
+        per_dst: dict[str, list[tuple[str, list[int], list[int]]]] = {n: [] for n in comps}
+        for c in self.connections:
+            src, dst = comps[c.src].fmu, comps[c.dst].fmu
+            try:
+                s_names, d_names = src.names(c.src_var), dst.names(c.dst_var)
+            except KeyError as e:
+                raise MasterError(f"connection {c.src}.{c.src_var} -> {c.dst}.{c.dst_var}: {e}") from None
+            if len(s_names) != len(d_names):
+                raise MasterError(f"connection {c.src}.{c.src_var} -> {c.dst}.{c.dst_var}: "
+                                  f"{len(s_names)} vs {len(d_names)} elements")
+            for s, d in zip(s_names, d_names):
+                sv, dv = src.variables[s], dst.variables[d]
+                if sv.causality != "output" or dv.causality != "input":
+                    raise MasterError(f"connection {c.src}.{s} -> {c.dst}.{d}: must be output -> input")
+                if sv.type != "Real" or dv.type != "Real":
+                    raise MasterError(f"connection {c.src}.{s} -> {c.dst}.{d}: only Real connections")
+                if (sv.unit or "") != (dv.unit or ""):
+                    raise MasterError(f"connection {c.src}.{s} -> {c.dst}.{d}: unit {sv.unit} vs {dv.unit}")
+            per_dst[c.dst].append((c.src, [src.variables[s].vr for s in s_names],
+                                   [dst.variables[d].vr for d in d_names]))
+        for name, groups in per_dst.items():
+            comp = comps[name]
+            n = sum(len(g[2]) for g in groups)
+            comp.in_vr = (ctypes.c_uint * n)(*[vr for g in groups for vr in g[2]])
+            comp.in_val = (ctypes.c_double * n)()
+            off = 0
+            base = ctypes.addressof(comp.in_val)
+            for src, s_vrs, _ in groups:
+                k = len(s_vrs)
+                ptr = ctypes.cast(base + 8 * off, ctypes.POINTER(ctypes.c_double))
+                comp.groups.append((comps[src], (ctypes.c_uint * k)(*s_vrs), k, ptr))
+                off += k
+
+    # ------------------------------------------------------------------ run
+
+    def run(self, stop_time: float, parameters: Mapping[str, Mapping[str, Any]] | None = None,
+            outputs: Iterable[str] = (), start_time: float = 0.0, progress: bool = False) -> np.ndarray:
+        """Simulate from ``start_time`` to ``stop_time`` (s).
+
+        ``parameters``: component → {variable: value} set before initialisation
+        (e.g. ``{"MotionController": {"enable_TVFB": False}}``); ``outputs``: ``"Component.var"``
+        names to record (arrays expand to their elements) at every communication point.
+        Returns a structured array with field ``time`` (s) and one field per recorded scalar.
+        """
+        h = self.step
+        n_steps = int(round((stop_time - start_time) / h))
+        if n_steps < 1 or abs(start_time + n_steps * h - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
+            raise ValueError(f"stop_time - start_time = {stop_time - start_time} s is not a whole "
+                             f"number of steps of {h} s")
+        comps = self._load(parameters or {})
+        try:
+            self._wire(comps)
+            columns = self._recorders(comps, outputs)
+            data = np.zeros((n_steps + 1, len(columns)))
+            self._initialize(comps, start_time)
+            self._loop(comps, data, start_time, n_steps, progress)
+        finally:
+            for c in comps.values():
+                c.fmu.free()
+        times = start_time + np.arange(n_steps + 1) * h
+        out = np.zeros(n_steps + 1, dtype=[("time", float)] + [(c, float) for c in columns])
+        out["time"] = times
+        for j, c in enumerate(columns):
+            out[c] = data[:, j]
+        return out
+
+    def _recorders(self, comps: dict[str, _Component], outputs: Iterable[str]) -> list[str]:
+        columns: list[str] = []
+        wanted: dict[str, list[str]] = {n: [] for n in comps}
+        for spec in outputs:
+            name, _, var = spec.partition(".")
+            if name not in comps or not var:
+                raise MasterError(f"output {spec!r}: expected Component.variable with a component "
+                                  f"of {', '.join(comps)}")
+            try:
+                names = comps[name].fmu.names(var)
+            except KeyError as e:
+                raise MasterError(f"output {spec!r}: {e}") from None
+            for n in names:
+                if comps[name].fmu.variables[n].type != "Real":
+                    raise MasterError(f"output {spec!r}: only Real variables are recorded")
+            wanted[name] += names
+        for name in self.order:
+            comp, names = comps[name], wanted[name]
+            comp.rec_n = len(names)
+            comp.rec_col = len(columns)
+            comp.rec_vr = (ctypes.c_uint * len(names))(*[comp.fmu.variables[n].vr for n in names])
+            columns += [f"{name}.{n}" for n in names]
+        return columns
+
+    def _initialize(self, comps: dict[str, _Component], t0: float) -> None:
+        for name in self.order:
+            f = comps[name].fmu
+            try:
+                f._call("fmi2SetupExperiment", f.slave.setupExperiment, None, t0)
+                f._call("fmi2EnterInitializationMode", f.slave.enterInitializationMode)
+            except FMUError as e:
+                raise MasterError(str(e)) from None
+        for _ in range(2):  # propagate initial values (outputs -> inputs) in order
+            for name in self.order:
+                self._transfer(comps[name], t0, initial=True)
+        for name in self.order:
+            f = comps[name].fmu
+            try:
+                f._call("fmi2ExitInitializationMode", f.slave.exitInitializationMode)
+            except FMUError as e:
+                raise MasterError(str(e)) from None
+            f.t0, f.k = t0, 0
+
+    def _transfer(self, comp: _Component, t: float, initial: bool = False) -> None:
+        """Inputs of comp from the current outputs of its sources (one get per source group)."""
+        lib = comp.fmu.slave.dll
+        for src, vrs, k, ptr in comp.groups:
+            if src.fmu.slave.dll.fmi2GetReal(src.fmu.slave.component, vrs, k, ptr) > 1:
+                raise _call_error(src, "fmi2GetReal", t)
+        n = len(comp.in_vr)
+        if n and lib.fmi2SetReal(comp.fmu.slave.component, comp.in_vr, n, comp.in_val) > 1:
+            raise _call_error(comp, "fmi2SetReal" + (" (initial values)" if initial else ""), t)
+
+    def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
+              progress: bool) -> None:
+        h = self.step
+        ordered = [comps[n] for n in self.order]
+        # per component: (dll, component handle, doStep, getReal, setReal, groups, in_vr, in_val, n_in,
+        #                 rec_vr, rec_n, rec_col)
+        plan = []
+        for c in ordered:
+            dll = c.fmu.slave.dll
+            groups = [(g[0].fmu.slave.dll.fmi2GetReal, g[0].fmu.slave.component, g[1], g[2], g[3], g[0])
+                      for g in c.groups]
+            plan.append((c, c.fmu.slave.component, dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal, groups,
+                         c.in_vr, c.in_val, len(c.in_vr), c.rec_vr, c.rec_n, c.rec_col))
+        row_bytes = data.shape[1] * 8
+        base = data.ctypes.data
+        dptr = ctypes.POINTER(ctypes.c_double)
+
+        def record(k: int) -> None:
+            for c, comp, _, get, _, _, _, _, _, rec_vr, rec_n, col in plan:
+                if rec_n and get(comp, rec_vr, rec_n, ctypes.cast(base + k * row_bytes + 8 * col, dptr)) > 1:
+                    raise _call_error(c, "fmi2GetReal", t0 + k * h)
+
+        record(0)
+        jacobi = self.algorithm == "jacobi"
+        tick = max(1, n_steps // 20)
+        wall = _time.perf_counter()
+        for k in range(n_steps):
+            t = t0 + k * h
+            if jacobi:
+                for c, comp, _, _, setr, groups, in_vr, in_val, n_in, _, _, _ in plan:
+                    for sget, scomp, svr, sn, ptr, src in groups:
+                        if sget(scomp, svr, sn, ptr) > 1:
+                            raise _call_error(src, "fmi2GetReal", t)
+                    if n_in and setr(comp, in_vr, n_in, in_val) > 1:
+                        raise _call_error(c, "fmi2SetReal", t)
+                for c, comp, step, *_ in plan:
+                    if step(comp, t, h, 1) > 1:
+                        raise _call_error(c, "fmi2DoStep", t)
+            else:
+                for c, comp, step, _, setr, groups, in_vr, in_val, n_in, _, _, _ in plan:
+                    for sget, scomp, svr, sn, ptr, src in groups:
+                        if sget(scomp, svr, sn, ptr) > 1:
+                            raise _call_error(src, "fmi2GetReal", t)
+                    if n_in and setr(comp, in_vr, n_in, in_val) > 1:
+                        raise _call_error(c, "fmi2SetReal", t)
+                    if step(comp, t, h, 1) > 1:
+                        raise _call_error(c, "fmi2DoStep", t)
+            record(k + 1)
+            if progress and (k + 1) % tick == 0:
+                el = _time.perf_counter() - wall
+                sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t + h:8.4f} s  "
+                                 f"({(k + 1) * h / el:5.1f}x real time)")
+                sys.stderr.flush()
+        if progress:
+            sys.stderr.write("\n")
+        for c in ordered:
+            c.fmu.k = n_steps
+            c.fmu.h = h
+
+
+def write_csv(result: np.ndarray, path: str | Path) -> Path:
+    """Write a result array as CSV (header = field names); complete or not written at all."""
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    names = result.dtype.names or ()
+    with tmp.open("w") as fh:
+        fh.write(",".join(names) + "\n")
+        np.savetxt(fh, np.column_stack([result[n] for n in names]), delimiter=",", fmt="%.17g")
+    os.replace(tmp, path)
+    return path
+
+
+#: The closed loop of SPEC 7: trajectory → controller → plant, plant → controller.
+CLOSED_LOOP_CONNECTIONS: tuple[Connection, ...] = tuple(
+    [Connection("TrajectoryGenerator", v, "MotionController", v)
+     for v in ("q_ref", "qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")]
+    + [Connection("MotionController", "u", "ElasticJointRobot", "u"),
+       Connection("ElasticJointRobot", "theta_M", "MotionController", "theta_M")]
+)
+
+
+def default_system(fmu_dir: str | Path | None = None, algorithm: str = "gauss-seidel") -> Master:
+    """The paper's closed loop from the built FMUs (default folder: ``fmus/`` of the repository)."""
+    d = Path(fmu_dir) if fmu_dir else ROOT / "fmus"
+    comps = {n: d / f"{n}.fmu" for n in ("TrajectoryGenerator", "MotionController", "ElasticJointRobot")}
+    return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm)
+
+
+def simulate(stop_time: float, parameters: Mapping[str, Mapping[str, Any]] | None = None,
+             outputs: Iterable[str] = (), algorithm: str = "gauss-seidel",
+             fmu_dir: str | Path | None = None, progress: bool = False) -> np.ndarray:
+    """Run the paper's closed loop for ``stop_time`` s; see :meth:`Master.run`."""
+    return default_system(fmu_dir, algorithm).run(stop_time, parameters, outputs, progress=progress)
