@@ -35,8 +35,8 @@ import pinocchio as pin
 import scipy.linalg as sla
 
 from .geometry import NJ
-from .paramsets import PlantParameters
 from .parameters import base_to_standard
+from .paramsets import PlantParameters
 from .pinocchio_reference import build_model
 
 #: Identification posture of the paper (rad): joint 2 at 90°, the others at 0°.
@@ -210,35 +210,46 @@ def joint_frf(
 
 
 def joint_frequencies(
-    params: PlantParameters, q: np.ndarray, joint: int, min_separation: float = 0.01
+    params: PlantParameters,
+    q: np.ndarray,
+    joint: int,
+    min_separation: float = 0.01,
+    allow_indefinite: bool = False,
 ) -> tuple[list[float], list[float]]:
     """Visible anti-resonances f_Z and resonances f_P (Hz, ascending) of joint ``joint``.
 
     FRF from ``u_joint`` to ``dth_M,joint`` (1-based joint) at posture ``q`` (rad) with the
     other motors braked; see :func:`joint_frf` for the dipole rule and the quasi-rigid mode.
     """
-    frf = joint_frf(params, q, joint, min_separation)
+    frf = joint_frf(params, q, joint, min_separation, allow_indefinite)
     return list(frf.f_Z), list(frf.f_P)
 
 
 def paper_frequencies(
-    params: PlantParameters, q: np.ndarray = ID_POSTURE, min_separation: float = 0.01
+    params: PlantParameters,
+    q: np.ndarray = ID_POSTURE,
+    min_separation: float = 0.01,
+    allow_indefinite: bool = False,
 ) -> dict[str, float]:
     """The six frequencies the paper reads off its FRFs (Hz), keys as :data:`PAPER_FREQUENCIES`.
 
     f_Z1, f_P1: lowest anti-resonance/resonance of joint 1; f_Z2, f_P2: the same for joint 2.
     The paper's Fig. 4 shows f_Z2 again in the FRFs of joints 3 and 5 (the zeros are common
     to all joints), so f_Z3 is joint 3's lowest anti-resonance other than f_Z1, f_Z2, and f_Z5
-    joint 5's lowest other than f_Z1, f_Z2, f_Z3.
+    joint 5's lowest other than f_Z1, f_Z2, f_Z3. Unstable (negative) or rigid (< 1 mHz) modes of an
+    indefinite set are skipped (with ``allow_indefinite``; a missing one is then NaN).
     """
-    z1, p1 = joint_frequencies(params, q, 1, min_separation)
-    z2, p2 = joint_frequencies(params, q, 2, min_separation)
-    z3, _ = joint_frequencies(params, q, 3, min_separation)
-    z5, _ = joint_frequencies(params, q, 5, min_separation)
+    z1, p1, z2, p2, z3, _, z5, _ = (
+        x for j in (1, 2, 3, 5)
+        for x in joint_frequencies(params, q, j, min_separation, allow_indefinite)
+    )
+    z1, p1, z2, p2 = ([f for f in fs if f > 1e-3] for fs in (z1, p1, z2, p2))
 
     def new(zs: list[float], known: list[float]) -> float:
-        rest = [z for z in zs if all(abs(z - k) > 1e-6 * abs(k) for k in known)]
+        rest = [z for z in zs if z > 1e-3 and all(abs(z - k) > 1e-6 * abs(k) for k in known)]
         if not rest:
+            if allow_indefinite:
+                return math.nan
             raise ValueError("no further anti-resonance")
         return rest[0]
 
