@@ -20,9 +20,9 @@
 #include <string.h>
 
 #include "fmu_framework.h"
-#include "linalg.h"
 #include "nominal_parameters.h"
 #include "elastic_joint.h"
+#include "model_checks.h"
 #include "robot_model.h"
 #include "variables.h"
 
@@ -51,12 +51,6 @@ typedef struct Model {
     ModelVariables v; /**< the FMI variables */
     ModelState s;     /**< internal state */
 } Model;
-
-/** Joint limits (rad), from the TV800 data sheet: lower, upper per joint. */
-static const double JOINT_LIMITS[NJ][2] = {
-    {-170.0 * PI / 180, 170.0 * PI / 180}, {-100.0 * PI / 180, 150.0 * PI / 180},
-    {-127.0 * PI / 180, 167.0 * PI / 180}, {-190.0 * PI / 180, 190.0 * PI / 180},
-    {-120.0 * PI / 180, 120.0 * PI / 180}, {-360.0 * PI / 180, 360.0 * PI / 180}};
 
 /* ---------------------------------------------------------------- defaults */
 
@@ -127,19 +121,6 @@ static void gather_inputs(const Model *m, EJInput *in)
     memcpy(in->tau_dist, m->v.tau_dist, sizeof in->tau_dist);
 }
 
-/** Reports M_L not positive definite at the link posture q, naming it and the smallest eigenvalue. */
-static fmi2Status not_pd(FMUInstance *inst, const Model *m, const double *q, const char *where)
-{
-    double M[RM_NJ * RM_NJ];
-    rm_mass(q, m->s.p.pi, M);
-    return fmu_error(inst,
-                     "%s: the link inertia matrix M_L is not positive definite at theta_L = [%.4g, %.4g, %.4g, %.4g, "
-                     "%.4g, %.4g] deg (smallest eigenvalue %.4g kg m^2): the base parameters are not physically "
-                     "consistent",
-                     where, q[0] * 180 / PI, q[1] * 180 / PI, q[2] * 180 / PI, q[3] * 180 / PI, q[4] * 180 / PI,
-                     q[5] * 180 / PI, la_sym_min_eig(M, NJ));
-}
-
 /* ---------------------------------------------------------------- initialisation */
 
 /** Checks that the parameters are physical; names the first offending variable. */
@@ -151,34 +132,12 @@ static fmi2Status check_parameters(FMUInstance *inst, const Model *m)
         if (!(m->v.k_G[i] > 0)) return fmu_error(inst, "k_G[%d] = %g: gear stiffness must be > 0", i + 1, m->v.k_G[i]);
         if (!(m->v.n_G[i] > 0)) return fmu_error(inst, "n_G[%d] = %g: gear ratio must be in (0, 1]", i + 1, m->v.n_G[i]);
         if (!(m->v.e[i] > 0)) return fmu_error(inst, "e[%d] = %g: torque coefficient must be > 0", i + 1, m->v.e[i]);
-        if (m->v.q0[i] < JOINT_LIMITS[i][0] || m->v.q0[i] > JOINT_LIMITS[i][1])
+        if (m->v.q0[i] < RM_JOINT_LIMITS[i][0] || m->v.q0[i] > RM_JOINT_LIMITS[i][1])
             return fmu_error(inst, "q0[%d] = %g deg is outside the joint limits [%g, %g] deg", i + 1,
-                             m->v.q0[i] * 180 / PI, JOINT_LIMITS[i][0] * 180 / PI, JOINT_LIMITS[i][1] * 180 / PI);
+                             m->v.q0[i] * 180 / PI, RM_JOINT_LIMITS[i][0] * 180 / PI, RM_JOINT_LIMITS[i][1] * 180 / PI);
     }
     if (!(m->v.omega_M_max > 0) || !(m->v.omega_L_max > 0))
         return fmu_error(inst, "omega_M_max and omega_L_max must be > 0");
-    return fmi2OK;
-}
-
-/** Checks M_L for positive definiteness on a grid over the joint limits (q1 does not enter M_L). */
-static fmi2Status check_workspace(FMUInstance *inst, const Model *m)
-{
-    static const double f[5] = {0.0, 0.25, 0.5, 0.75, 1.0};
-    int a, b, c, d, e;
-    for (a = 0; a < 5; a++)
-        for (b = 0; b < 5; b++)
-            for (c = 0; c < 5; c++)
-                for (d = 0; d < 5; d++)
-                    for (e = 0; e < 3; e++) {
-                        double q[NJ], M[RM_NJ * RM_NJ];
-                        const int idx[5] = {a, b, c, d, 2 * e};
-                        int j;
-                        q[0] = 0.0;
-                        for (j = 1; j < NJ; j++)
-                            q[j] = JOINT_LIMITS[j][0] + f[idx[j - 1]] * (JOINT_LIMITS[j][1] - JOINT_LIMITS[j][0]);
-                        rm_mass(q, m->s.p.pi, M);
-                        if (la_cholesky(M, NJ) != 0) return not_pd(inst, m, q, "check_workspace");
-                    }
     return fmi2OK;
 }
 
@@ -197,16 +156,14 @@ static fmi2Status static_equilibrium(FMUInstance *inst, Model *m)
 static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 {
     Model *m = (Model *)mem;
-    double M[RM_NJ * RM_NJ];
     int i;
     (void)t0;
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
     gather_parameters(m);
     memset(&m->s.st, 0, sizeof m->s.st);
-    if (m->v.check_workspace && check_workspace(inst, m) != fmi2OK) return fmi2Error;
+    if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
     if (static_equilibrium(inst, m) != fmi2OK) return fmi2Error;
-    rm_mass(m->s.st.x + XL, m->s.p.pi, M);
-    if (la_cholesky(M, NJ) != 0) return not_pd(inst, m, m->s.st.x + XL, "initialisation");
+    if (mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "initialisation") != fmi2OK) return fmi2Error;
     for (i = 0; i < NJ; i++) {
         m->s.st.x[XM + i] = m->v.q0[i] / m->v.n_G[i];
         m->s.st.stuck[i] = 1; /* motors at rest */
@@ -245,7 +202,7 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
         double tk = t + k * dt;
-        if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return not_pd(inst, m, m->s.st.x + XL, "fmi2DoStep");
+        if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return mc_not_pd(inst, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep");
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
     return fmi2OK;
@@ -262,7 +219,7 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
     gather_inputs(m, &in);
     memcpy(stuck, m->s.st.stuck, sizeof stuck);
     ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
-    if (ej_rhs(&m->s.p, &in, x, lock, s, dx) != 0) return not_pd(inst, m, x + XL, "outputs");
+    if (ej_rhs(&m->s.p, &in, x, lock, s, dx) != 0) return mc_not_pd(inst, m->s.p.pi, x + XL, "outputs");
     ej_gear_torque(&m->s.p, x, tauG);
     for (i = 0; i < NJ; i++) {
         double th = x[XM + i];

@@ -312,9 +312,9 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     FMU_BEGIN(fmi2ExitInitializationMode, MASK_ExitInit);
     s = inst->info->initialize(inst, inst->model, inst->t0);
     if (s >= fmi2Error) return settle(inst, s);
-    inst->dirty = 1;
-    s = refresh(inst);
+    s = inst->info->update_outputs(inst, inst->model);
     if (s >= fmi2Error) return settle(inst, s);
+    inst->dirty = 0;
     inst->phase = FMU_STEP_COMPLETE;
     return s;
 }
