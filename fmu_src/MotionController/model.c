@@ -1,0 +1,483 @@
+/*
+ * model.c — MotionController: the TV800 motion controller of Oaki's paper (SPEC section 4).
+ *
+ * Every control interval Ts, from the link-side references and the measured motor angles:
+ *
+ *   th'_M   backward difference of theta_M (0 at the first sample), or the omega_M input
+ *   FF-I-P velocity servo with outer P position loop                                     (6)
+ *     v_MR = k_PP (th_MR - th_M),  th_MR = q_ref / n_G  (or with static deflection compensation)
+ *     u_servo = k_PV [k_FV v_MR + (1/t_IV) int (v_MR - th'_M) dt - th'_M]
+ *   nonlinear observer: the elastic-joint model (1)-(2) driven by                        (8)-(10)
+ *     tau = K_PV [(th'_M - th^'_M) + t_IV^-1 int (th'_M - th^'_M) dt] + u
+ *   torsion-angular-velocity feedback                                                    (11)
+ *     tau_TVFB = -k_TV (om^_L / n_G - om^_M)
+ *   feedforward                                                                          (12)
+ *     tau_FF1 = K_PV [th'_MR + t_IV^-1 int th'_MR dt]
+ *     tau_FF2 = E^-1 {N_G [M(q_ref) q''_ref + c_L + g_L + D q'_ref] + f_M sgn(th'_MR)}      (3)-(5)
+ *   u = u_servo + tau_TVFB + tau_FF1 + tau_FF2, then u_5 <- LPF(u_5), then saturation.
+ *
+ * Timing: the command computed from the inputs sampled at t is the output held over [t, t+Ts).
+ * fmi2DoStep(t, h) with h = k Ts runs k samples with the inputs held; afterwards the outputs are
+ * those of the last sample. fmi2ExitInitializationMode publishes a preview of the sample at t0
+ * (computed on a copy of the state, which it leaves untouched), so the master can read u before
+ * the first step; fmi2DoStep(t0, Ts) with the same inputs then reproduces it exactly.
+ *
+ * Steady start (SPEC 4.5): the initial state is taken from the inputs at initialisation
+ * (theta_M, q_ref). The observer starts at rest in the sagged static equilibrium of its own model
+ * with its gear input side at n_G theta_M; the velocity integrator starts so that the first
+ * command equals the torque that holds the controller model's sagged links, n_G K_G (n_G th_M -
+ * th_L) / e, exactly (the part the feedforward's gravity term does not already supply); the
+ * observer's integrator starts so that its motors are in exact torque balance too.
+ *
+ * The observer uses the elastic-joint model written once in robot_model/elastic_joint.c (the
+ * plant's equations): RK4 sub-steps with stick-slip Coulomb friction stop events.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "elastic_joint.h"
+#include "model_checks.h"
+#include "fmu_framework.h"
+#include "linalg.h"
+#include "nominal_parameters.h"
+#include "robot_model.h"
+#include "variables.h"
+
+FMU_DECLARE_VARIABLES(MOTION_CONTROLLER_VARIABLES);
+FMU_VARIABLE_TABLE(MOTION_CONTROLLER_VARIABLES, VARIABLES);
+
+/** Number of joints. */
+#define NJ EJ_NJ
+#define XM EJ_XM /* offset of the motor angles in the observer state (rad) */
+#define WM EJ_WM /* offset of the motor velocities (rad/s) */
+#define XL EJ_XL /* offset of the link angles (rad) */
+#define WL EJ_WL /* offset of the link velocities (rad/s) */
+/** Index of joint 5, whose command is low-pass filtered (0-based). */
+#define J5 4
+/** Pi. */
+#define PI 3.14159265358979323846
+/** Largest deviation of h / Ts from a whole number accepted as "a whole multiple" (samples). */
+#define STEP_TOL 1e-6
+
+/** Internal state of the controller (after the variables in model memory; plain data, no pointers). */
+typedef struct CtrlState {
+    EJParams pm;              /**< controller model with gravity: feedforward, deflection, hold torque */
+    EJParams po;              /**< observer model (gravity per observer_gravity, friction per observer_friction) */
+    EJState obs;              /**< observer state th^_M (rad), om^_M (rad/s), th^_L (rad), om^_L (rad/s) at the next sample */
+    double I_v[NJ];           /**< servo integral int (v_MR - th'_M) dt (rad), eq. 6 */
+    double I_obs[NJ];         /**< observer integral int (th'_M - om^_M) dt (rad), eq. 10 */
+    double I_ff[NJ];          /**< feedforward integral int th'_MR dt since t0 (rad, trapezoidal), eq. 12 */
+    double omega_MR_prev[NJ]; /**< motor velocity reference th'_MR at the previous sample (rad/s) */
+    double theta_M_prev[NJ];  /**< measured motor angle at the previous sample (rad) */
+    double theta_M_init[NJ];  /**< measured motor angle at initialisation: the steady start's (rad) */
+    double lpf_u5;            /**< joint-5 command filter output at the previous sample (V) */
+    double lpf_obs5;          /**< joint-5 filter of the observer's PI correction, previous output (V) */
+    double lpf_a;             /**< discrete filter pole a = exp(-2 pi lpf5_fc Ts) (1; 0: no filter) */
+    long long n_samples;      /**< samples computed since initialisation */
+} CtrlState;
+
+/** The model memory: variables at offset 0 (as the framework requires), then the state. */
+typedef struct Model {
+    ModelVariables v; /**< the FMI variables */
+    CtrlState s;      /**< internal state */
+} Model;
+
+/* ---------------------------------------------------------------- defaults */
+
+/** Address of the variable holding base parameter i (0…35, robot-model order = VR order). */
+static double *base_param(Model *m, int i)
+{
+    int k;
+    const FMUVariable *var = fmu_find_variable(&MODEL_INFO, (unsigned)VR_ZZR1 + (unsigned)i, &k);
+    return (double *)((char *)m + var->offset);
+}
+
+/** Sets every variable to its default: Table 2 gains, nominal model, at rest at the PTP start q_A. */
+static void model_set_defaults(void *mem)
+{
+    Model *m = (Model *)mem;
+    static const double pi[RM_NPI] = NOMINAL_PI;
+    static const double mM[NJ] = NOMINAL_M_M, kG[NJ] = NOMINAL_K_G, dM[NJ] = NOMINAL_D_M, dL[NJ] = NOMINAL_D_L,
+                        dG[NJ] = NOMINAL_D_G, fM[NJ] = NOMINAL_F_M, nG[NJ] = NOMINAL_N_G, e[NJ] = NOMINAL_E;
+    static const double kPV[NJ] = {0.36, 0.36, 0.1, 0.1, 0.05, 0.02}; /* Table 2 (V s/rad) */
+    static const double kTV[NJ] = {0.135, 0.18, 0.0, 0.0, 0.0, 0.0};  /* Table 2 (V s/rad) */
+    int i;
+    for (i = 0; i < NJ; i++) { /* inputs: the PTP start posture q_A = [0, 90, 0, 0, 0, 0] deg at rest */
+        m->v.q_ref[i] = i == 1 ? PI / 2 : 0.0;
+        m->v.qd_ref[i] = m->v.qdd_ref[i] = m->v.qddd_ref[i] = m->v.qdddd_ref[i] = 0.0;
+        m->v.theta_M[i] = m->v.q_ref[i] / nG[i];
+        m->v.omega_M[i] = 0.0;
+    }
+    m->v.Ts = 0.00025;
+    for (i = 0; i < NJ; i++) {
+        m->v.k_PP[i] = 20.0;
+        m->v.k_FV[i] = 0.3;
+        m->v.t_IV[i] = 0.015;
+        m->v.k_PV[i] = kPV[i];
+        m->v.k_TV[i] = kTV[i];
+        m->v.u_max[i] = 1.0e6;
+    }
+    m->v.enable_TVFB = 1;
+    m->v.enable_FF = 1;
+    m->v.enable_FF1 = 1;
+    m->v.enable_FF2 = 1;
+    m->v.lpf5_fc = 100.0;
+    m->v.lpf5_in_observer = 1;
+    m->v.deflection_compensation = 0;
+    m->v.use_omega_M = 0;
+    m->v.observer_gravity = 1;
+    m->v.observer_substeps = 1;
+    m->v.observer_friction = 1;
+    m->v.observer_omega_c = 0.03;
+    m->v.omega_M_max = 1.0e4;
+    m->v.omega_L_max = 100.0;
+    m->v.check_workspace = 1;
+    for (i = 0; i < RM_NPI; i++) *base_param(m, i) = pi[i];
+    memcpy(m->v.m_M, mM, sizeof mM);
+    memcpy(m->v.k_G, kG, sizeof kG);
+    memcpy(m->v.d_M, dM, sizeof dM);
+    memcpy(m->v.d_L, dL, sizeof dL);
+    memcpy(m->v.d_G, dG, sizeof dG);
+    memcpy(m->v.f_M, fM, sizeof fM);
+    memcpy(m->v.n_G, nG, sizeof nG);
+    memcpy(m->v.e, e, sizeof e);
+    m->v.gravity = 9.81;
+}
+
+/* ---------------------------------------------------------------- parameters */
+
+/** Gathers the controller model (pm) and the observer model (po) from the variables. */
+static void gather_parameters(Model *m)
+{
+    EJParams *p = &m->s.pm;
+    int i;
+    for (i = 0; i < RM_NPI; i++) p->pi[i] = *base_param(m, i);
+    memcpy(p->m_M, m->v.m_M, sizeof p->m_M);
+    memcpy(p->k_G, m->v.k_G, sizeof p->k_G);
+    memcpy(p->d_M, m->v.d_M, sizeof p->d_M);
+    memcpy(p->d_L, m->v.d_L, sizeof p->d_L);
+    memcpy(p->d_G, m->v.d_G, sizeof p->d_G);
+    memcpy(p->f_M, m->v.f_M, sizeof p->f_M);
+    memcpy(p->n_G, m->v.n_G, sizeof p->n_G);
+    memcpy(p->e, m->v.e, sizeof p->e);
+    p->gravity = m->v.gravity;
+    p->friction_model = 1;
+    p->omega_c = m->v.observer_omega_c;
+    m->s.po = *p; /* the observer: same model, with its own gravity and friction options */
+    if (!m->v.observer_gravity) m->s.po.gravity = 0.0;
+    if (m->v.observer_friction == 0)
+        for (i = 0; i < NJ; i++) m->s.po.f_M[i] = 0.0;
+    m->s.po.friction_model = m->v.observer_friction == 2 ? 2 : 1;
+}
+
+/** Checks that the parameters are physical; names the first offending variable. */
+static fmi2Status check_parameters(FMUInstance *inst, const Model *m)
+{
+    const ModelVariables *v = &m->v;
+    int i;
+    if (!(v->Ts > 0)) return fmu_error(inst, "Ts = %g: the control interval must be > 0 s", v->Ts);
+    for (i = 0; i < NJ; i++) {
+        if (!(v->t_IV[i] > 0))
+            return fmu_error(inst, "t_IV[%d] = %g: the integral time constant must be > 0 s", i + 1, v->t_IV[i]);
+        if (!(v->k_PV[i] >= 0))
+            return fmu_error(inst, "k_PV[%d] = %g: the velocity gain must be >= 0 V s/rad", i + 1, v->k_PV[i]);
+        if (!(v->k_PP[i] >= 0)) return fmu_error(inst, "k_PP[%d] = %g: the position gain must be >= 0 1/s", i + 1, v->k_PP[i]);
+        if (!(v->k_FV[i] >= 0)) return fmu_error(inst, "k_FV[%d] = %g: must be >= 0", i + 1, v->k_FV[i]);
+        if (!(v->u_max[i] > 0)) return fmu_error(inst, "u_max[%d] = %g: the saturation must be > 0 V", i + 1, v->u_max[i]);
+        if (!(v->m_M[i] > 0)) return fmu_error(inst, "m_M[%d] = %g: motor inertia must be > 0", i + 1, v->m_M[i]);
+        if (!(v->k_G[i] > 0)) return fmu_error(inst, "k_G[%d] = %g: gear stiffness must be > 0", i + 1, v->k_G[i]);
+        if (!(v->n_G[i] > 0)) return fmu_error(inst, "n_G[%d] = %g: gear ratio must be in (0, 1]", i + 1, v->n_G[i]);
+        if (!(v->e[i] > 0)) return fmu_error(inst, "e[%d] = %g: torque coefficient must be > 0", i + 1, v->e[i]);
+    }
+    if (!(v->lpf5_fc >= 0)) return fmu_error(inst, "lpf5_fc = %g: the cut-off must be >= 0 Hz (0: off)", v->lpf5_fc);
+    if (!(v->omega_M_max > 0) || !(v->omega_L_max > 0))
+        return fmu_error(inst, "omega_M_max and omega_L_max must be > 0");
+    return fmi2OK;
+}
+
+
+/* ---------------------------------------------------------------- one control sample */
+
+/** Sign function with sgn(0) = 0. */
+static double sgn(double x) { return x > 0 ? 1.0 : (x < 0 ? -1.0 : 0.0); }
+
+/** Motor-angle reference th_MR (rad) and its rate th'_MR (rad/s) from the link references. */
+static void motor_reference(const Model *m, double thMR[NJ], double wMR[NJ])
+{
+    const ModelVariables *v = &m->v;
+    const EJParams *p = &m->s.pm;
+    double thLR[NJ], wLR[NJ];
+    int i, j;
+    memcpy(thLR, v->q_ref, sizeof thLR);
+    memcpy(wLR, v->qd_ref, sizeof wLR);
+    if (v->deflection_compensation) {
+        /* SPEC 4.6: th_MR = N_G^-1 (q_ref + K_G^-1 g_L(q_ref)), differentiated along q'_ref */
+        double gL[NJ], J[NJ * NJ];
+        rm_gravity(v->q_ref, p->pi, p->gravity, gL);
+        rm_gravity_jacobian(v->q_ref, p->pi, p->gravity, J);
+        for (i = 0; i < NJ; i++) {
+            double dg = 0.0;
+            for (j = 0; j < NJ; j++) dg += J[i * NJ + j] * v->qd_ref[j];
+            thLR[i] += gL[i] / p->k_G[i];
+            wLR[i] += dg / p->k_G[i];
+        }
+    }
+    for (i = 0; i < NJ; i++) { /* th_MR = N_G^-1 th_LR */
+        thMR[i] = thLR[i] / p->n_G[i];
+        wMR[i] = wLR[i] / p->n_G[i];
+    }
+}
+
+/** Rigid-joint-model feedforward tau_FF2 (V) along the reference, eqs. (3)-(5) and (12). */
+static void rigid_feedforward(const Model *m, const double wMR[NJ], double ff2[NJ])
+{
+    const ModelVariables *v = &m->v;
+    const EJParams *p = &m->s.pm;
+    double tauL[NJ];
+    int i;
+    /* link side of (3): M_L(q_ref) q''_ref + c_L(q'_ref, q_ref) + g_L(q_ref) */
+    rm_rnea(v->q_ref, v->qd_ref, v->qdd_ref, p->pi, p->gravity, tauL);
+    for (i = 0; i < NJ; i++) {
+        const double n = p->n_G[i];
+        /* (4) motor inertia m_M / n_G^2 on the diagonal of M; (5) D = d_L + d_M / n_G^2 */
+        const double tau = tauL[i] + p->m_M[i] / (n * n) * v->qdd_ref[i] + (p->d_L[i] + p->d_M[i] / (n * n)) * v->qd_ref[i];
+        /* (12): tau_FF2 = E^-1 {N_G [...] + f_M sgn(th'_MR)} */
+        ff2[i] = (n * tau + p->f_M[i] * sgn(wMR[i])) / p->e[i];
+    }
+}
+
+/** Checks the observer state after a sub-step: finite and within the speed bounds, else an error. */
+static fmi2Status check_observer(FMUInstance *inst, const Model *m, const CtrlState *s, double t)
+{
+    const double *x = s->obs.x;
+    int i;
+    for (i = 0; i < EJ_NX; i++)
+        if (!isfinite(x[i])) return fmu_error(inst, "t = %.6f s: the observer diverged (non-finite state)", t);
+    for (i = 0; i < NJ; i++) {
+        if (fabs(x[WM + i]) > m->v.omega_M_max)
+            return fmu_error(inst, "t = %.6f s: the observer diverged: |omega_M_hat[%d]| = %g > omega_M_max = %g rad/s", t,
+                             i + 1, fabs(x[WM + i]), m->v.omega_M_max);
+        if (fabs(x[WL + i]) > m->v.omega_L_max)
+            return fmu_error(inst, "t = %.6f s: the observer diverged: |omega_L_hat[%d]| = %g > omega_L_max = %g rad/s", t,
+                             i + 1, fabs(x[WL + i]), m->v.omega_L_max);
+    }
+    return fmi2OK;
+}
+
+/**
+ * One control sample at time t (s) from the current inputs: computes the command and the
+ * observer's estimates at t, writes them to the outputs, and advances the state s to t + Ts.
+ */
+static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
+{
+    ModelVariables *v = &m->v;
+    const EJParams *p = &s->pm;
+    const double Ts = v->Ts;
+    const int ff1 = v->enable_FF && v->enable_FF1, ff2 = v->enable_FF && v->enable_FF2;
+    double w[NJ], thMR[NJ], wMR[NJ], tauFF2[NJ], corr[NJ];
+    EJInput in;
+    int i, k;
+
+    /* measured motor velocity th'_M: backward difference of the encoder (0 at the first sample) */
+    for (i = 0; i < NJ; i++)
+        w[i] = v->use_omega_M ? v->omega_M[i] : (s->n_samples == 0 ? 0.0 : (v->theta_M[i] - s->theta_M_prev[i]) / Ts);
+    motor_reference(m, thMR, wMR);
+    if (ff2) rigid_feedforward(m, wMR, tauFF2);
+
+    for (i = 0; i < NJ; i++) {
+        const double *x = s->obs.x;
+        double vMR, us, tv, f1, f2, ur;
+        /* (6) FF-I-P servo: v_MR = k_PP (th_MR - th_M); integral by rectangles incl. this sample */
+        vMR = v->k_PP[i] * (thMR[i] - v->theta_M[i]);
+        s->I_v[i] += Ts * (vMR - w[i]);
+        us = v->k_PV[i] * (v->k_FV[i] * vMR + s->I_v[i] / v->t_IV[i] - w[i]);
+        /* (11) TVFB from the observer's estimates at t */
+        tv = v->enable_TVFB ? -v->k_TV[i] * (x[WL + i] / p->n_G[i] - x[WM + i]) : 0.0;
+        /* (12) tau_FF1 = K_PV [th'_MR + t_IV^-1 int th'_MR dt], integral by trapezoids from t0 */
+        if (s->n_samples > 0) s->I_ff[i] += 0.5 * Ts * (wMR[i] + s->omega_MR_prev[i]);
+        f1 = ff1 ? v->k_PV[i] * (wMR[i] + s->I_ff[i] / v->t_IV[i]) : 0.0;
+        f2 = ff2 ? tauFF2[i] : 0.0;
+        /* command (SPEC 4.5): sum, joint-5 first-order low-pass (step invariant), saturation */
+        ur = us + tv + f1 + f2;
+        v->u_raw[i] = ur;
+        if (i == J5 && v->lpf5_fc > 0) {
+            s->lpf_u5 = s->lpf_a * s->lpf_u5 + (1.0 - s->lpf_a) * ur;
+            ur = s->lpf_u5;
+        }
+        v->u[i] = fmax(-v->u_max[i], fmin(v->u_max[i], ur));
+        v->u_servo[i] = us;
+        v->tau_TVFB[i] = tv;
+        v->tau_FF1[i] = f1;
+        v->tau_FF2[i] = f2;
+        v->tau_FF[i] = f1 + f2;
+        v->theta_MR[i] = thMR[i];
+        v->omega_MR[i] = wMR[i];
+        v->omega_M_meas[i] = w[i];
+        /* the observer's estimates at t (the ones TVFB used) */
+        v->theta_M_hat[i] = x[XM + i];
+        v->omega_M_hat[i] = x[WM + i];
+        v->theta_L_hat[i] = x[XL + i];
+        v->omega_L_hat[i] = x[WL + i];
+        if (!isfinite(v->u[i])) return fmu_error(inst, "t = %.6f s: u[%d] is not finite", t, i + 1);
+    }
+
+    /* (10) observer input: PI correction on the motor-velocity error plus the command sent */
+    for (i = 0; i < NJ; i++) {
+        const double err = w[i] - s->obs.x[WM + i];
+        s->I_obs[i] += Ts * err;
+        corr[i] = v->k_PV[i] * (err + s->I_obs[i] / v->t_IV[i]);
+    }
+    if (v->lpf5_in_observer && v->lpf5_fc > 0) { /* the joint-5 filter sits in the observer's current reference too */
+        s->lpf_obs5 = s->lpf_a * s->lpf_obs5 + (1.0 - s->lpf_a) * corr[J5];
+        corr[J5] = s->lpf_obs5;
+    }
+    for (i = 0; i < NJ; i++) {
+        in.u[i] = corr[i] + v->u[i];
+        in.brake[i] = 0;
+        in.tau_dist[i] = 0.0;
+        v->tau_obs[i] = in.u[i];
+    }
+    /* (8)-(9): the elastic-joint model over [t, t + Ts] in observer_substeps RK4 sub-steps */
+    for (k = 0; k < v->observer_substeps; k++) {
+        const double dt = Ts / v->observer_substeps;
+        if (ej_substep(&s->po, &in, &s->obs, dt) != 0) return mc_not_pd(inst, m->s.po.pi, s->obs.x + XL, "observer");
+        if (check_observer(inst, m, s, t + (k + 1) * dt) != fmi2OK) return fmi2Error;
+    }
+    memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
+    memcpy(s->omega_MR_prev, wMR, sizeof s->omega_MR_prev);
+    s->n_samples++;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- initialisation */
+
+/** Static equilibrium of model p's links with the gear input side at q0 (rad), into thL. */
+static fmi2Status equilibrium(FMUInstance *inst, const EJParams *p, const double q0[NJ], double thL[NJ], const char *what)
+{
+    double r;
+    int it = ej_static_equilibrium(p, q0, thL, &r);
+    if (!(r < 1e-9)) return fmu_error(inst, "%s: static equilibrium not found (residual %g N m)", what, r);
+    fmu_log(inst, FMU_LOG_EVENTS, "%s: static equilibrium after %d Newton iterations, residual %.3g N m", what, it, r);
+    return fmi2OK;
+}
+
+/**
+ * Steady start (SPEC 4.5): the state in which, with the plant at rest in its sagged equilibrium
+ * around the measured motor angles, nothing moves until the reference does.
+ */
+static fmi2Status steady_start(FMUInstance *inst, Model *m)
+{
+    CtrlState *s = &m->s;
+    const ModelVariables *v = &m->v;
+    const EJParams *p = &s->pm;
+    double q0[NJ], thL[NJ], thLo[NJ], gR[NJ], uhold[NJ];
+    int i;
+    for (i = 0; i < NJ; i++) q0[i] = p->n_G[i] * v->theta_M[i];
+    /* the plant's start state, as the controller's model sees it: K_G (q0 - th_L) = g_L(th_L) */
+    if (equilibrium(inst, p, q0, thL, "controller model") != fmi2OK) return fmi2Error;
+    if (s->po.gravity == p->gravity) memcpy(thLo, thL, sizeof thL);
+    else if (equilibrium(inst, &s->po, q0, thLo, "observer model") != fmi2OK) return fmi2Error;
+    if (mc_check_pd(inst, m->s.po.pi, thLo, "initialisation") != fmi2OK) return fmi2Error;
+    /* the observer at rest in its own equilibrium, motors stuck */
+    memset(&s->obs, 0, sizeof s->obs);
+    for (i = 0; i < NJ; i++) {
+        s->obs.x[XM + i] = v->theta_M[i];
+        s->obs.x[XL + i] = thLo[i];
+        s->obs.stuck[i] = 1;
+    }
+    /* gravity part of tau_FF2 at the initial reference (what the feedforward already holds) */
+    if (v->enable_FF && v->enable_FF2) rm_gravity(v->q_ref, p->pi, p->gravity, gR);
+    else memset(gR, 0, sizeof gR);
+    for (i = 0; i < NJ; i++) {
+        const double tauG = p->k_G[i] * (q0[i] - thL[i]);   /* gear torque holding the sagged links (N m) */
+        const double tauGo = p->k_G[i] * (q0[i] - thLo[i]); /* the same in the observer's model (N m) */
+        const double kI = v->k_PV[i] / v->t_IV[i];          /* integral gain (V/rad) */
+        uhold[i] = p->n_G[i] * tauG / p->e[i];               /* (1) at rest: e u = n_G tau_G */
+        /* (6): k_PV / t_IV I_v = u_hold - tau_FF2,static */
+        s->I_v[i] = kI > 0 ? (uhold[i] - p->n_G[i] * gR[i] / p->e[i]) / kI : 0.0;
+        /* (8), (10): e (u_hold + K_PV / t_IV I_obs) = n_G tau^_G */
+        s->I_obs[i] = kI > 0 ? (p->n_G[i] * tauGo / p->e[i] - uhold[i]) / kI : 0.0;
+        s->I_ff[i] = 0.0;
+        s->omega_MR_prev[i] = 0.0;
+    }
+    s->lpf_a = v->lpf5_fc > 0 ? exp(-2.0 * PI * v->lpf5_fc * v->Ts) : 0.0;
+    s->lpf_u5 = uhold[J5];
+    s->lpf_obs5 = v->k_PV[J5] / v->t_IV[J5] * s->I_obs[J5];
+    memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
+    memcpy(s->theta_M_init, v->theta_M, sizeof s->theta_M_init);
+    s->n_samples = 0;
+    fmu_log(inst, FMU_LOG_EVENTS, "steady start: joint-2 torsion n_G theta_M - theta_L = %.4g mrad, hold command u[2] = %.6g V",
+            (q0[1] - thL[1]) * 1e3, uhold[1]);
+    return fmi2OK;
+}
+
+/**
+ * fmi2ExitInitializationMode (and gets in initialization mode): checks the parameters, sets the
+ * steady-start state from the current inputs, publishes the preview of the sample at t0.
+ */
+static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
+{
+    Model *m = (Model *)mem;
+    CtrlState preview;
+    if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
+    gather_parameters(m);
+    if (m->v.check_workspace && mc_check_workspace(inst, m->s.pm.pi) != fmi2OK) return fmi2Error;
+    if (steady_start(inst, m) != fmi2OK) return fmi2Error;
+    preview = m->s; /* the sample at t0 on a copy: the first fmi2DoStep computes it for real */
+    return sample(inst, m, &preview, t0);
+}
+
+/* ---------------------------------------------------------------- stepping and outputs */
+
+/** fmi2DoStep: h must be k Ts (k >= 1); runs k samples with the inputs held. */
+static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h)
+{
+    Model *m = (Model *)mem;
+    const double r = h / m->v.Ts, k = floor(r + 0.5);
+    double j;
+    int i;
+    if (!(k >= 1) || fabs(r - k) > STEP_TOL)
+        return fmu_error(inst, "fmi2DoStep: the communication step h = %.17g s is not a whole multiple of the control "
+                               "interval Ts = %.17g s (h / Ts = %.9g)", h, m->v.Ts, r);
+    if (m->s.n_samples == 0)
+        for (i = 0; i < NJ; i++)
+            if (m->v.theta_M[i] != m->s.theta_M_init[i]) {
+                fmu_log(inst, FMU_LOG_WARNING,
+                        "theta_M[%d] at the first step (%.17g rad) differs from its value at initialisation (%.17g "
+                        "rad), from which the steady start was computed: set theta_M before "
+                        "fmi2ExitInitializationMode",
+                        i + 1, m->v.theta_M[i], m->s.theta_M_init[i]);
+                break;
+            }
+    for (j = 0; j < k; j++)
+        if (sample(inst, m, &m->s, t + j * m->v.Ts) != fmi2OK) return fmi2Error;
+    return fmi2OK;
+}
+
+/** The outputs are written by each sample (they are held between samples): nothing to compute. */
+static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
+{
+    (void)inst;
+    (void)mem;
+    return fmi2OK;
+}
+
+const ModelInfo MODEL_INFO = {
+    "MotionController",
+    "Motion controller of the TV800 (Oaki): P position + FF-I-P velocity servos (eq. 6), nonlinear state observer "
+    "on the elastic-joint model (eqs. 8-10), torsion-angular-velocity feedback TVFB (eq. 11), rigid-joint-model "
+    "feedforward (eq. 12), 100 Hz low-pass filter on joint 5, saturation. Sampled at Ts = 0.25 ms: the command "
+    "computed from the inputs at t is the output held over [t, t + Ts); steps must be whole multiples of Ts. "
+    "Inputs: link-side references and the measured motor angles; output: the motor current references u (V).",
+    VARIABLES,
+    sizeof VARIABLES / sizeof VARIABLES[0],
+    VR_COUNT_,
+    sizeof(Model),
+    0,
+    2.0,
+    0.00025,
+    model_set_defaults,
+    model_initialize,
+    model_do_step,
+    model_update_outputs,
+};

@@ -1,0 +1,134 @@
+/*
+ * variables.h — the variable table of MotionController, the one place its variables are declared.
+ * Rows: S(type, name, causality, variability, initial, unit, min, max, description) for scalars,
+ *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
+ * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
+ *
+ * The controller's own copy of the model parameters (used by the observer, eqs. 8-10, and the
+ * rigid-joint feedforward, eq. 12) carries the plant's names (ElasticJointRobot/variables.h), so
+ * one parameter set (.ssv) binds to both; its defaults are the nominal plant set ("ideal model").
+ */
+#ifndef MOTION_CONTROLLER_VARIABLES_H
+#define MOTION_CONTROLLER_VARIABLES_H
+
+/** Base inertial parameter row (fixed parameter, kg m^2 for second moments). */
+#define MC_I2(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, what)
+/** Base first-moment parameter row (kg m). */
+#define MC_I1(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, what)
+/** Link-side output of the controller (outputs are held over [t, t + Ts) after the sample at t). */
+#define MC_OUT(A, name, unit, what) A(Real, name, 6, output, continuous, calculated, unit, -FMU_INF, FMU_INF, what)
+
+#define MOTION_CONTROLLER_VARIABLES(S, A)                                                                 \
+    /* ---- inputs: references from the trajectory generator (link side) and the encoder */             \
+    A(Real, q_ref, 6, input, continuous, none, "rad", -FMU_INF, FMU_INF,                                   \
+      "link angle reference theta_LR (rad)")                                                              \
+    A(Real, qd_ref, 6, input, continuous, none, "rad/s", -FMU_INF, FMU_INF,                                \
+      "link angular velocity reference (rad/s)")                                                          \
+    A(Real, qdd_ref, 6, input, continuous, none, "rad/s2", -FMU_INF, FMU_INF,                              \
+      "link angular acceleration reference (rad/s2; rigid-joint feedforward, eq. 12)")                    \
+    A(Real, qddd_ref, 6, input, continuous, none, "rad/s3", -FMU_INF, FMU_INF,                             \
+      "link jerk reference (rad/s3; reserved for elastic-joint feedforward, not used yet)")               \
+    A(Real, qdddd_ref, 6, input, continuous, none, "rad/s4", -FMU_INF, FMU_INF,                            \
+      "link snap reference (rad/s4; reserved for elastic-joint feedforward, not used yet)")               \
+    A(Real, theta_M, 6, input, continuous, none, "rad", -FMU_INF, FMU_INF,                                 \
+      "measured motor angle theta_M (encoder, rad)")                                                      \
+    A(Real, omega_M, 6, input, continuous, none, "rad/s", -FMU_INF, FMU_INF,                               \
+      "measured motor velocity (rad/s); used only if use_omega_M, else the backward difference of theta_M") \
+    /* ---- outputs (the command computed from the inputs sampled at t, held over [t, t + Ts)) */         \
+    MC_OUT(A, u, "V", "motor current reference u sent to the drives: u_servo + tau_TVFB + tau_FF, "        \
+           "joint 5 low-pass filtered, then saturated at u_max (V)")                                      \
+    MC_OUT(A, theta_L_hat, "rad", "observer estimate of the link angle at the sample (eq. 9; rad)")       \
+    MC_OUT(A, omega_L_hat, "rad/s", "observer estimate of the link angular velocity (eq. 9; rad/s)")      \
+    MC_OUT(A, omega_M_hat, "rad/s", "observer estimate of the motor angular velocity (eq. 8; rad/s)")     \
+    MC_OUT(A, theta_M_hat, "rad", "observer estimate of the motor angle (eq. 8; rad)")                    \
+    MC_OUT(A, tau_TVFB, "V", "torsion-angular-velocity feedback, eq. 11 (V; 0 if enable_TVFB is false)")   \
+    MC_OUT(A, tau_FF, "V", "total feedforward tau_FF1 + tau_FF2, eq. 12 (V)")                              \
+    MC_OUT(A, tau_FF1, "V", "feedforward of the PI delay K_PV [th'_MR + t_IV^-1 int th'_MR dt], eq. 12 (V)") \
+    MC_OUT(A, tau_FF2, "V", "rigid-joint-model feedforward, eqs. 3-5 and 12 (V)")                          \
+    MC_OUT(A, u_servo, "V", "FF-I-P velocity servo command, eq. 6 (V)")                                    \
+    MC_OUT(A, u_raw, "V", "u_servo + tau_TVFB + tau_FF before the joint-5 filter and the saturation (V)")  \
+    MC_OUT(A, tau_obs, "V", "observer input tau = K_PV [e + t_IV^-1 int e dt] + u, eq. 10 (V)")            \
+    MC_OUT(A, theta_MR, "rad", "motor angle reference theta_MR = q_ref / n_G (or with deflection compensation)") \
+    MC_OUT(A, omega_MR, "rad/s", "motor angular velocity reference d(theta_MR)/dt (rad/s)")               \
+    MC_OUT(A, omega_M_meas, "rad/s", "motor velocity used by servo and observer: backward difference of "  \
+           "theta_M, or the omega_M input (rad/s)")                                                        \
+    /* ---- control law parameters (Table 2) */                                                           \
+    S(Real, Ts, parameter, fixed, exact, "s", 0, FMU_INF,                                                  \
+      "control interval Ts (s); a communication step must be a whole multiple of it")                     \
+    A(Real, k_PP, 6, parameter, fixed, exact, "1/s", 0, FMU_INF, "position loop gain k_PP (eq. 6; 1/s)")    \
+    A(Real, k_FV, 6, parameter, fixed, exact, "", 0, FMU_INF,                                              \
+      "feedforward gain of the velocity reference in the FF-I-P loop k_FV (eq. 6)")                       \
+    A(Real, t_IV, 6, parameter, fixed, exact, "s", 0, FMU_INF,                                             \
+      "integral time constant of the velocity loop t_IV (eqs. 6, 10, 12; s, > 0)")                         \
+    A(Real, k_PV, 6, parameter, fixed, exact, "V.s/rad", 0, FMU_INF,                                       \
+      "proportional velocity gain k_PV (eqs. 6, 10, 12; V s/rad)")                                        \
+    A(Real, k_TV, 6, parameter, fixed, exact, "V.s/rad", -FMU_INF, FMU_INF,                                \
+      "torsion-angular-velocity feedback gain k_TV (eq. 11; V s/rad)")                                     \
+    S(Boolean, enable_TVFB, parameter, fixed, exact, "", 0, 1, "add the TVFB tau_TVFB (eq. 11) to u")      \
+    S(Boolean, enable_FF, parameter, fixed, exact, "", 0, 1,                                               \
+      "add the feedforward (eq. 12) to u (the terms selected by enable_FF1, enable_FF2)")                  \
+    S(Boolean, enable_FF1, parameter, fixed, exact, "", 0, 1,                                              \
+      "feedforward term tau_FF1 (PI delay compensation), if enable_FF")                                   \
+    S(Boolean, enable_FF2, parameter, fixed, exact, "", 0, 1,                                              \
+      "feedforward term tau_FF2 (rigid-joint inverse dynamics), if enable_FF")                            \
+    S(Real, lpf5_fc, parameter, fixed, exact, "Hz", 0, FMU_INF,                                            \
+      "cut-off of the first-order low-pass filter on joint 5's command and observer input (Hz; 0: off)")  \
+    S(Boolean, lpf5_in_observer, parameter, fixed, exact, "", 0, 1,                                        \
+      "the joint-5 filter also acts on the observer's PI correction (the paper: the filter is in the "     \
+      "observer's joint-5 current reference)")                                                            \
+    A(Real, u_max, 6, parameter, fixed, exact, "V", 0, FMU_INF,                                            \
+      "saturation of the motor command |u| <= u_max (V; default: effectively none)")                      \
+    S(Boolean, deflection_compensation, parameter, fixed, exact, "", 0, 1,                                 \
+      "static deflection compensation theta_MR = (q_ref + K_G^-1 g_L(q_ref)) / n_G (SPEC 4.6)")            \
+    S(Boolean, use_omega_M, parameter, fixed, exact, "", 0, 1,                                             \
+      "use the omega_M input as motor velocity instead of the backward difference of theta_M")            \
+    /* ---- observer options (eqs. 8-10) */                                                               \
+    S(Boolean, observer_gravity, parameter, fixed, exact, "", 0, 1,                                        \
+      "include g_L in the observer's link equation (9) (false: the paper's printed form)")                \
+    S(Integer, observer_substeps, parameter, fixed, exact, "", 1, 10000,                                   \
+      "RK4 sub-steps of the observer per control interval Ts")                                            \
+    S(Integer, observer_friction, parameter, fixed, exact, "", 0, 2,                                       \
+      "observer's motor Coulomb friction: 0 none, 1 stick-slip with stop events (default), "               \
+      "2 smooth f_M tanh(omega/observer_omega_c)")                                                        \
+    S(Real, observer_omega_c, parameter, fixed, exact, "rad/s", 1e-9, FMU_INF,                             \
+      "velocity scale of the observer's smooth friction (observer_friction = 2; rad/s)")                  \
+    S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+      "observer motor speed beyond which the observer is declared diverged (error; rad/s)")               \
+    S(Real, omega_L_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+      "observer link speed beyond which the observer is declared diverged (error; rad/s)")                \
+    S(Boolean, check_workspace, parameter, fixed, exact, "", 0, 1,                                         \
+      "at initialisation, refuse link parameters whose M_L is not positive definite on a posture grid")   \
+    /* ---- the controller's model: base inertial parameters of M_L, c_L, g_L (plant names) */           \
+    MC_I2(S, ZZR1, "model base parameter ZZR1 of link 1 (link side, motor inertia excluded)")             \
+    MC_I2(S, XXR2, "model base parameter XXR2") MC_I2(S, ZZR2, "model base parameter ZZR2 (link side)")    \
+    MC_I1(S, MX2, "model base parameter MX2") MC_I1(S, MYR2, "model base parameter MYR2")                  \
+    MC_I2(S, XXR3, "model base parameter XXR3") MC_I2(S, ZZR3, "model base parameter ZZR3")                \
+    MC_I1(S, MXR3, "model base parameter MXR3") MC_I1(S, MYR3, "model base parameter MYR3")                \
+    MC_I2(S, XXR4, "model base parameter XXR4") MC_I2(S, ZZR4, "model base parameter ZZR4")                \
+    MC_I1(S, MX4, "model base parameter MX4") MC_I1(S, MYR4, "model base parameter MYR4")                  \
+    MC_I2(S, XXR5, "model base parameter XXR5") MC_I2(S, ZZR5, "model base parameter ZZR5")                \
+    MC_I1(S, MX5, "model base parameter MX5") MC_I1(S, MYR5, "model base parameter MYR5")                  \
+    MC_I2(S, XXR6, "model base parameter XXR6") MC_I2(S, ZZ6, "model base parameter ZZ6")                  \
+    MC_I1(S, MX6, "model base parameter MX6") MC_I1(S, MY6, "model base parameter MY6")                    \
+    MC_I2(S, XYR2, "model base product of inertia XYR2 (0 in the paper)")                                 \
+    MC_I2(S, XZR2, "model base product of inertia XZR2") MC_I2(S, YZR2, "model base product of inertia YZR2") \
+    MC_I2(S, XYR3, "model base product of inertia XYR3") MC_I2(S, XZR3, "model base product of inertia XZR3") \
+    MC_I2(S, YZR3, "model base product of inertia YZR3") MC_I2(S, XYR4, "model base product of inertia XYR4") \
+    MC_I2(S, XZR4, "model base product of inertia XZR4") MC_I2(S, YZR4, "model base product of inertia YZR4") \
+    MC_I2(S, XYR5, "model base product of inertia XYR5") MC_I2(S, XZR5, "model base product of inertia XZR5") \
+    MC_I2(S, YZR5, "model base product of inertia YZR5") MC_I2(S, XY6, "model base product of inertia XY6")    \
+    MC_I2(S, XZ6, "model base product of inertia XZ6") MC_I2(S, YZ6, "model base product of inertia YZ6")      \
+    /* ---- the controller's model: joint parameters (eqs. 1-5, Tables 2/3) */                            \
+    A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 0, FMU_INF, "model motor inertia m_M (> 0)")         \
+    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 0, FMU_INF, "model gear stiffness k_G (> 0)")      \
+    A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model motor viscous friction d_M")  \
+    A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model link viscous friction d_L")   \
+    A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model gear damping d_G")            \
+    A(Real, f_M, 6, parameter, fixed, exact, "N.m", 0, FMU_INF, "model motor Coulomb friction f_M")        \
+    A(Real, n_G, 6, parameter, fixed, exact, "", 0, 1,                                                     \
+      "model gear ratio n_G = link angle / motor angle (0 < n_G <= 1)")                                   \
+    A(Real, e, 6, parameter, fixed, exact, "N.m/V", 0, FMU_INF, "model torque/input coefficient e (> 0)")  \
+    S(Real, gravity, parameter, fixed, exact, "m/s2", 0, 100,                                              \
+      "model gravity acceleration (acts along -z0; feedforward, deflection compensation, observer)")
+
+#endif /* MOTION_CONTROLLER_VARIABLES_H */
