@@ -170,12 +170,16 @@ class Master:
     # ------------------------------------------------------------------ run
 
     def run(self, stop_time: float, parameters: Mapping[str, Mapping[str, Any]] | None = None,
-            outputs: Iterable[str] = (), start_time: float = 0.0, progress: bool = False) -> np.ndarray:
+            outputs: Iterable[str] = (), start_time: float = 0.0, progress: bool = False,
+            stimuli: Iterable[tuple[float, str, float]] = ()) -> np.ndarray:
         """Simulate from ``start_time`` to ``stop_time`` (s).
 
         ``parameters``: component → {variable: value} set before initialisation
         (e.g. ``{"MotionController": {"enable_TVFB": False}}``); ``outputs``: ``"Component.var"``
-        names to record (arrays expand to their elements) at every communication point.
+        names to record (arrays expand to their elements) at every communication point;
+        ``stimuli``: (time s, ``"Component.scalar"``, value) changes of unconnected Real inputs,
+        applied at the first communication point at or after that time (e.g. a disturbance step
+        ``(0.5, "ElasticJointRobot.tau_dist[2]", 10.0)``).
         Returns a structured array with field ``time`` (s) and one field per recorded scalar.
         """
         h = self.step
@@ -188,8 +192,9 @@ class Master:
             self._wire(comps)
             columns = self._recorders(comps, outputs)
             data = np.zeros((n_steps + 1, len(columns)))
+            events = self._events(comps, stimuli, start_time)
             self._initialize(comps, start_time)
-            self._loop(comps, data, start_time, n_steps, progress)
+            self._loop(comps, data, start_time, n_steps, progress, events)
         finally:
             for c in comps.values():
                 c.fmu.free()
@@ -224,6 +229,22 @@ class Master:
             columns += [f"{name}.{n}" for n in names]
         return columns
 
+    def _events(self, comps: dict[str, _Component], stimuli: Iterable[tuple[float, str, float]],
+                t0: float) -> list[tuple[int, _Component, Any, Any]]:
+        """Stimuli as (step index, component, vr array, value array), sorted by step."""
+        events = []
+        for t, spec, value in stimuli:
+            name, _, var = spec.partition(".")
+            if name not in comps or var not in comps[name].fmu.variables:
+                raise MasterError(f"stimulus {spec!r}: expected Component.scalar of {', '.join(comps)}")
+            v = comps[name].fmu.variables[var]
+            if v.causality != "input" or v.type != "Real":
+                raise MasterError(f"stimulus {spec!r}: must be a Real input")
+            k = int(np.ceil((t - t0) / self.step - 1e-9))
+            events.append((max(k, 0), comps[name], (ctypes.c_uint * 1)(v.vr), (ctypes.c_double * 1)(value)))
+        events.sort(key=lambda e: e[0])
+        return events
+
     def _initialize(self, comps: dict[str, _Component], t0: float) -> None:
         for name in self.order:
             f = comps[name].fmu
@@ -254,7 +275,7 @@ class Master:
             raise _call_error(comp, "fmi2SetReal" + (" (initial values)" if initial else ""), t)
 
     def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
-              progress: bool) -> None:
+              progress: bool, events: list[tuple[int, _Component, Any, Any]]) -> None:
         h = self.step
         ordered = [comps[n] for n in self.order]
         # per component: (dll, component handle, doStep, getReal, setReal, groups, in_vr, in_val, n_in,
@@ -279,8 +300,16 @@ class Master:
         jacobi = self.algorithm == "jacobi"
         tick = max(1, n_steps // 20)
         wall = _time.perf_counter()
+        ev = 0
+        next_event = events[0][0] if events else -1
         for k in range(n_steps):
             t = t0 + k * h
+            while k == next_event:
+                _, c, vr, val = events[ev]
+                if c.fmu.slave.dll.fmi2SetReal(c.fmu.slave.component, vr, 1, val) > 1:
+                    raise _call_error(c, "fmi2SetReal (stimulus)", t)
+                ev += 1
+                next_event = events[ev][0] if ev < len(events) else -1
             if jacobi:
                 for c, comp, _, _, setr, groups, in_vr, in_val, n_in, _, _, _ in plan:
                     for sget, scomp, svr, sn, ptr, src in groups:

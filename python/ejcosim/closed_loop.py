@@ -1,0 +1,227 @@
+"""Linearisation of the closed loop (plant + MotionController) around a posture (SPEC 4, 10).
+
+The sampled loop is linear about a static equilibrium with a constant reference once Coulomb
+friction is left out (it only adds a constant torque while a motor moves): every control sample
+maps the stacked state
+
+    z = [plant x (24) | theta_M of the previous sample (6) | servo integral (6) |
+         observer x_hat (24) | observer integral (6) | joint-5 filter states (2)]
+
+linearly to the next one, exactly as the MotionController FMU computes it (model.c, ``sample``):
+backward-difference velocity, FF-I-P servo (6), TVFB (11) from the observer's estimate at t, the
+joint-5 low-pass, the observer (8)-(10) advanced by RK4 sub-steps, and the plant integrated over
+[t, t + Ts] with the command held (Gauss-Seidel; zero-order hold, exact matrix exponential).
+The feedforward does not enter: with a constant reference it is constant.
+
+Eigenvalues λ of the one-sample map give continuous-time equivalents s = ln(λ)/Ts: frequency
+|s|/2π (Hz) and damping ratio −Re(s)/|s|. The model is the package's own: M_L and the gravity
+stiffness from the CasADi functions the FMUs' C code is generated from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+
+from .model import symbolic
+from .model.paramsets import PlantParameters
+
+NJ = 6
+J5 = 4  #: index of joint 5 (its command is low-pass filtered)
+
+
+@dataclass
+class Gains:
+    """Controller gains and options (Table 2 defaults; SI units)."""
+
+    Ts: float = 0.00025  #: control period (s)
+    k_PP: np.ndarray = field(default_factory=lambda: np.full(NJ, 20.0))  #: position gain (1/s)
+    k_FV: np.ndarray = field(default_factory=lambda: np.full(NJ, 0.3))  #: velocity feedforward ratio
+    t_IV: np.ndarray = field(default_factory=lambda: np.full(NJ, 0.015))  #: integral time (s)
+    k_PV: np.ndarray = field(default_factory=lambda: np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]))  #: V s/rad
+    k_TV: np.ndarray = field(default_factory=lambda: np.array([0.135, 0.18, 0, 0, 0, 0.0]))  #: TVFB (V s/rad)
+    lpf5_fc: float = 100.0  #: joint-5 low-pass cut-off (Hz), 0 = off
+    lpf5_in_observer: bool = True  #: filter the observer's joint-5 correction too
+    observer_substeps: int = 1  #: RK4 sub-steps of the observer per sample
+    tvfb: bool = True  #: TVFB on
+
+
+def linear_plant(p: PlantParameters, q: np.ndarray, gravity: float = 9.81) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous (A 24×24, B 24×6) of eqs. (1)-(2) linearised at rest at link posture q (rad).
+
+    State [θ_M, θ̇_M, θ_L, θ̇_L]; input u (V). Coulomb friction is left out; c_L vanishes to first
+    order at rest; the gravity stiffness ∂g_L/∂θ_L is kept.
+    """
+    f = symbolic.functions()
+    pi = p.pi_vector()
+    ml = np.array(f["mass"](q, pi))
+    dg = np.array(f["gravity_jacobian"](q, pi, gravity))
+    m_m, k, n = p.array("m_M"), p.array("k_G"), p.array("n_G")
+    d_m, d_l, d_g, e = p.array("d_M"), p.array("d_L"), p.array("d_G"), p.array("e")
+    K, Dg = np.diag(k), np.diag(d_g)
+    # tau_G = K (n th_M - th_L) + D_G (n w_M - w_L)
+    tg = np.hstack([K @ np.diag(n), Dg @ np.diag(n), -K, -Dg])  # 6 × 24
+    a = np.zeros((24, 24))
+    a[0:6, 6:12] = np.eye(NJ)
+    a[12:18, 18:24] = np.eye(NJ)
+    a[6:12] = -np.diag(n / m_m) @ tg
+    a[6:12, 6:12] -= np.diag(d_m / m_m)
+    mi = np.linalg.inv(ml)
+    a[18:24] = mi @ tg
+    a[18:24, 12:18] -= mi @ dg
+    a[18:24, 18:24] -= mi @ np.diag(d_l)
+    b = np.zeros((24, NJ))
+    b[6:12] = np.diag(e / m_m)
+    return a, b
+
+
+def _rk4_map(a: np.ndarray, b: np.ndarray, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """One sample of n RK4 sub-steps of x' = A x + B u with u held: x+ = Φ x + Γ u."""
+    ah = a * (h / n)
+    eye = np.eye(len(a))
+    phi1 = eye + ah + ah @ ah / 2 + ah @ ah @ ah / 6 + ah @ ah @ ah @ ah / 24
+    gam1 = (eye + ah / 2 + ah @ ah / 6 + ah @ ah @ ah / 24) @ b * (h / n)
+    phi, gam = eye, np.zeros_like(b)
+    for _ in range(n):
+        phi, gam = phi1 @ phi, phi1 @ gam + gam1
+    return phi, gam
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation over h."""
+    m = np.zeros((len(a) + b.shape[1],) * 2)
+    m[: len(a), : len(a)] = a
+    m[: len(a), len(a):] = b
+    e = sla.expm(m * h)
+    return e[: len(a), : len(a)], e[: len(a), len(a):]
+
+
+#: Slices of the stacked closed-loop state.
+XP, PREV, IV, XO, IO, L5, L5O = (slice(0, 24), slice(24, 30), slice(30, 36), slice(36, 60),
+                                 slice(60, 66), 66, 67)
+NZ = 68
+
+
+def closed_loop_matrix(plant: PlantParameters, observer: PlantParameters, q: np.ndarray,
+                       g: Gains) -> np.ndarray:
+    """The one-sample map z+ = A_cl z (NZ × NZ) of the sampled closed loop at posture q."""
+    ap, bp = linear_plant(plant, q)
+    ao, bo = linear_plant(observer, q)
+    phi_p, gam_p = _zoh(ap, bp, g.Ts)
+    phi_o, gam_o = _rk4_map(ao, bo, g.Ts, g.observer_substeps)
+    n = observer.array("n_G")
+    a5 = np.exp(-2 * np.pi * g.lpf5_fc * g.Ts) if g.lpf5_fc > 0 else 0.0
+
+    def step(z: np.ndarray) -> np.ndarray:
+        xp, prev, iv, xo, io = z[XP], z[PREV], z[IV], z[XO], z[IO]
+        th_m = xp[0:6]
+        w = (th_m - prev) / g.Ts
+        v_mr = -g.k_PP * th_m  # deviation of k_PP (th_MR - th_M), constant reference
+        iv_new = iv + g.Ts * (v_mr - w)
+        us = g.k_PV * (g.k_FV * v_mr + iv_new / g.t_IV - w)
+        tv = -g.k_TV * (xo[18:24] / n - xo[6:12]) if g.tvfb else np.zeros(NJ)
+        u = us + tv
+        l5 = z[L5]
+        if g.lpf5_fc > 0:
+            l5 = a5 * z[L5] + (1 - a5) * u[J5]
+            u = u.copy()
+            u[J5] = l5
+        err = w - xo[6:12]
+        io_new = io + g.Ts * err
+        corr = g.k_PV * (err + io_new / g.t_IV)
+        l5o = z[L5O]
+        if g.lpf5_in_observer and g.lpf5_fc > 0:
+            l5o = a5 * z[L5O] + (1 - a5) * corr[J5]
+            corr = corr.copy()
+            corr[J5] = l5o
+        out = np.empty(NZ)
+        out[XO] = phi_o @ xo + gam_o @ (corr + u)
+        out[XP] = phi_p @ xp + gam_p @ u
+        out[PREV] = th_m
+        out[IV] = iv_new
+        out[IO] = io_new
+        out[L5], out[L5O] = l5, l5o
+        return out
+
+    return np.column_stack([step(e) for e in np.eye(NZ)])
+
+
+@dataclass
+class Mode:
+    """A closed-loop mode: frequency (Hz), damping ratio, share of link motion in it."""
+
+    freq: float
+    zeta: float
+    link_share: float
+    lam: complex  #: discrete eigenvalue
+
+
+def modes(a_cl: np.ndarray, Ts: float, n_G: np.ndarray) -> list[Mode]:
+    """Oscillatory modes (one per conjugate pair) sorted by frequency; ``n_G`` refers the
+    motor angles to the link side for the link share."""
+    lam, vec = np.linalg.eig(a_cl)
+    out = []
+    for k, l in enumerate(lam):
+        if l.imag <= 0:
+            continue
+        s = np.log(l) / Ts
+        v = vec[XP, k]
+        link = np.linalg.norm(v[12:18]) ** 2
+        motor = np.linalg.norm(v[0:6] * n_G) ** 2
+        out.append(Mode(abs(s) / (2 * np.pi), -s.real / abs(s), link / (link + motor + 1e-300), complex(l)))
+    return sorted(out, key=lambda m: m.freq)
+
+
+def dominant_link_mode(ms: list[Mode], band: tuple[float, float] = (2.0, 40.0)) -> Mode:
+    """The least damped mode in ``band`` (Hz) whose motion is mostly in the links."""
+    cands = [m for m in ms if band[0] <= m.freq <= band[1] and m.link_share > 0.5]
+    if not cands:
+        raise ValueError(f"no link mode between {band[0]} and {band[1]} Hz")
+    return min(cands, key=lambda m: m.zeta)
+
+
+def track_mode(plant: PlantParameters, observer: PlantParameters, q: np.ndarray, g: Gains,
+               steps: int = 20) -> tuple[Mode, Mode]:
+    """The dominant link mode without TVFB and the same mode (followed by continuation as the
+    TVFB gains grow from 0 to g.k_TV) with TVFB: (without, with)."""
+    n = plant.array("n_G")
+    g0 = Gains(**{**g.__dict__, "tvfb": False})
+    start = dominant_link_mode(modes(closed_loop_matrix(plant, observer, q, g0), g.Ts, n))
+    lam = start.lam
+    current = start
+    for alpha in np.linspace(0, 1, steps + 1)[1:]:
+        ga = Gains(**{**g.__dict__, "tvfb": True, "k_TV": g.k_TV * alpha})
+        ms = modes(closed_loop_matrix(plant, observer, q, ga), g.Ts, n)
+        current = min(ms, key=lambda m: abs(m.lam - lam))
+        lam = current.lam
+    return start, current
+
+
+#: An eigenvalue this close to 1 is the observer's unobservable position drift (rigid shift of a
+#: joint its velocity correction cannot see), not an instability.
+MARGINAL = 1.0 + 1e-7
+
+
+def spectral_radius(a_cl: np.ndarray) -> float:
+    """max |λ| of the one-sample map (stable if below :data:`MARGINAL`)."""
+    return float(np.max(np.abs(np.linalg.eigvals(a_cl))))
+
+
+def tvfb_gain_margin(plant: PlantParameters, observer: PlantParameters, q: np.ndarray, g: Gains,
+                     upper: float = 20.0) -> float:
+    """Factor by which all k_TV can be multiplied before the loop goes unstable (bisection)."""
+    def stable(alpha: float) -> bool:
+        gg = Gains(**{**g.__dict__, "k_TV": g.k_TV * alpha})
+        return spectral_radius(closed_loop_matrix(plant, observer, q, gg)) < MARGINAL
+
+    if not stable(1.0):
+        return 0.0
+    if stable(upper):
+        return float("inf")
+    lo, hi = 1.0, upper
+    while hi / lo > 1.005:
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(lo)
