@@ -226,8 +226,12 @@ def test_illegal_calls_and_bad_input_are_errors_with_messages(model: str) -> Non
             f._call("fmi2SetReal", f.slave.setReal, [99999], [1.0])
     with FMU(path) as f:
         f.initialize()
-        inp = next(v for v in f.variables.values() if v.causality == "input" and v.type == "Real")
+        inp = next((v for v in f.variables.values() if v.causality == "input" and v.type == "Real"), None)
+        if inp is None:  # no Real input (TrajectoryGenerator): a Real parameter, before initialisation
+            inp = next(v for v in f.variables.values() if v.causality == "parameter" and v.type == "Real")
         for bad in (float("nan"), float("inf")):
+            if inp.causality == "parameter":
+                f.reset()
             with pytest.raises(FMUError, match=re.escape(inp.name) + ".*not a finite number"):
                 f.set({inp.name: bad})
             f.reset()
