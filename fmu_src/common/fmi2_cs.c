@@ -103,11 +103,22 @@ static fmi2Status refresh(FMUInstance *inst)
     return s;
 }
 
+/** The table row holding vr (O(1) through the instance's index) and the element within it. */
+static const FMUVariable *find(const FMUInstance *inst, unsigned vr, int *k)
+{
+    const FMUVariable *var;
+    *k = 0;
+    if (vr >= inst->info->nvr) return NULL;
+    var = &inst->info->vars[inst->vr_row[vr]];
+    *k = (int)(vr - var->vr);
+    return var;
+}
+
 /** Looks up vr of the expected type or fails with a message naming the function. */
 static const FMUVariable *lookup(FMUInstance *inst, const char *func, fmi2ValueReference vr, FMUType type, int *k)
 {
     static const char *const tname[] = {"Real", "Integer", "Boolean"};
-    const FMUVariable *var = fmu_find_variable(inst->info, vr, k);
+    const FMUVariable *var = find(inst, vr, k);
     if (!var) {
         fmu_error(inst, "%s: unknown value reference %u", func, vr);
         return NULL;
@@ -138,7 +149,7 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
     for (i = 0; i < nvr; i++) { /* outputs requested: bring them up to date first */
         int k;
-        const FMUVariable *var = fmu_find_variable(inst->info, vr[i], &k);
+        const FMUVariable *var = find(inst, vr[i], &k);
         if (var && (var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter)) {
             s = refresh(inst);
             if (s >= fmi2Error) return s;
@@ -172,11 +183,13 @@ static fmi2Status set_values(FMUInstance *inst, const char *func, FMUType type, 
                              fmu_full_name(var, k, nm, sizeof nm), phase_name(inst->phase));
         x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
         if (type == FMU_Boolean) x = x != 0.0;
-        if (fmu_check_value(inst, var, k, x) != fmi2OK) return fmi2Error;
+        /* inline fast path; the out-of-line check writes the message */
+        if (!(x >= var->min && x <= var->max && isfinite(x)) && fmu_check_value(inst, var, k, x) != fmi2OK)
+            return fmi2Error;
     }
     for (i = 0; i < nvr; i++) {
         int k;
-        const FMUVariable *var = fmu_find_variable(inst->info, vr[i], &k);
+        const FMUVariable *var = find(inst, vr[i], &k);
         if (type == FMU_Real) *(double *)addr(inst, var, k) = ((const double *)value)[i];
         else if (type == FMU_Boolean) *(int *)addr(inst, var, k) = ((const int *)value)[i] != 0;
         else *(int *)addr(inst, var, k) = ((const int *)value)[i];
@@ -261,12 +274,21 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->info = &MODEL_INFO;
     inst->name = (char *)functions->allocateMemory(strlen(instanceName) + 1, 1);
     inst->model = functions->allocateMemory(1, MODEL_INFO.model_size);
-    if (!inst->name || !inst->model) {
+    inst->vr_row = (unsigned short *)functions->allocateMemory(MODEL_INFO.nvr ? MODEL_INFO.nvr : 1, sizeof *inst->vr_row);
+    if (!inst->name || !inst->model || !inst->vr_row) {
         fmu_error(&tmp, "fmi2Instantiate: out of memory");
         if (inst->name) functions->freeMemory(inst->name);
         if (inst->model) functions->freeMemory(inst->model);
+        if (inst->vr_row) functions->freeMemory(inst->vr_row);
         functions->freeMemory(inst);
         return NULL;
+    }
+    {
+        size_t r;
+        unsigned j;
+        for (r = 0; r < MODEL_INFO.nvars; r++)
+            for (j = 0; j < (MODEL_INFO.vars[r].count ? (unsigned)MODEL_INFO.vars[r].count : 1u); j++)
+                inst->vr_row[MODEL_INFO.vars[r].vr + j] = (unsigned short)r;
     }
     strcpy(inst->name, instanceName);
     reset_instance(inst);
@@ -282,6 +304,7 @@ void fmi2FreeInstance(fmi2Component c)
     fmu_log(inst, FMU_LOG_CALLS, "fmi2FreeInstance");
     f = inst->cb.freeMemory;
     f(inst->model);
+    f(inst->vr_row);
     f(inst->name);
     f(inst);
 }

@@ -149,6 +149,7 @@ typedef struct FMUInstance {
     double time;                     /**< current communication point (s) */
     int dirty;                       /**< 1: outputs must be recomputed before the next get */
     void *model;                     /**< model memory: info->model_size bytes */
+    unsigned short *vr_row;          /**< table row of each value reference 0 … nvr-1 (owned) */
 } FMUInstance;
 
 /** Logs through the importer's callback if category `cat` is enabled (printf-style format). */

@@ -66,6 +66,10 @@ class _Component:
     rec_vr: Any = None  #: vr array of the recorded outputs
     rec_n: int = 0  #: number of recorded outputs
     rec_col: int = 0  #: first column of the recorded outputs in the result
+    handle: Any = None  #: the fmi2Component as a ctypes c_void_p
+    get: Any = None  #: raw fmi2GetReal (no argtypes: called with ready ctypes objects)
+    set: Any = None  #: raw fmi2SetReal
+    step: Any = None  #: raw fmi2DoStep
 
 
 def _call_error(comp: _Component, call: str, t: float) -> MasterError:
@@ -126,14 +130,15 @@ class Master:
 
     def _wire(self, comps: dict[str, _Component]) -> None:
         """Expand the connections into per-destination buffers and per-source groups."""
-        for comp in comps.values():  # C signatures of the calls of the hot loop
+        for comp in comps.values():
+            # Raw function objects without argtypes, called with ready-made ctypes arguments: a
+            # third of the cost of a call that converts its arguments (measured 0.43 vs 1.4 µs).
             dll = comp.fmu.slave.dll
-            for fn in (dll.fmi2GetReal, dll.fmi2SetReal):
-                fn.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
-                               ctypes.POINTER(ctypes.c_double)]
+            for attr, name in (("get", "fmi2GetReal"), ("set", "fmi2SetReal"), ("step", "fmi2DoStep")):
+                fn = type(dll.fmi2GetReal)((name, dll))
                 fn.restype = ctypes.c_int
-            dll.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-            dll.fmi2DoStep.restype = ctypes.c_int
+                setattr(comp, attr, fn)
+            comp.handle = ctypes.c_void_p(comp.fmu.slave.component)
         per_dst: dict[str, list[tuple[str, list[int], list[int]]]] = {n: [] for n in comps}
         for c in self.connections:
             src, dst = comps[c.src].fmu, comps[c.dst].fmu
@@ -152,8 +157,15 @@ class Master:
                     raise MasterError(f"connection {c.src}.{s} -> {c.dst}.{d}: only Real connections")
                 if (sv.unit or "") != (dv.unit or ""):
                     raise MasterError(f"connection {c.src}.{s} -> {c.dst}.{d}: unit {sv.unit} vs {dv.unit}")
-            per_dst[c.dst].append((c.src, [src.variables[s].vr for s in s_names],
-                                   [dst.variables[d].vr for d in d_names]))
+            s_vrs = [src.variables[s].vr for s in s_names]
+            d_vrs = [dst.variables[d].vr for d in d_names]
+            for grp in per_dst[c.dst]:  # one fmi2GetReal per source component
+                if grp[0] == c.src:
+                    grp[1].extend(s_vrs)
+                    grp[2].extend(d_vrs)
+                    break
+            else:
+                per_dst[c.dst].append((c.src, s_vrs, d_vrs))
         for name, groups in per_dst.items():
             comp = comps[name]
             n = sum(len(g[2]) for g in groups)
@@ -164,7 +176,7 @@ class Master:
             for src, s_vrs, _ in groups:
                 k = len(s_vrs)
                 ptr = ctypes.cast(base + 8 * off, ctypes.POINTER(ctypes.c_double))
-                comp.groups.append((comps[src], (ctypes.c_uint * k)(*s_vrs), k, ptr))
+                comp.groups.append((comps[src], (ctypes.c_uint * k)(*s_vrs), ctypes.c_size_t(k), ptr))
                 off += k
 
     # ------------------------------------------------------------------ run
@@ -187,6 +199,7 @@ class Master:
         if n_steps < 1 or abs(start_time + n_steps * h - stop_time) > 1e-9 * max(1.0, abs(stop_time)):
             raise ValueError(f"stop_time - start_time = {stop_time - start_time} s is not a whole "
                              f"number of steps of {h} s")
+        w0 = _time.perf_counter()
         comps = self._load(parameters or {})
         try:
             self._wire(comps)
@@ -194,7 +207,11 @@ class Master:
             data = np.zeros((n_steps + 1, len(columns)))
             events = self._events(comps, stimuli, start_time)
             self._initialize(comps, start_time)
+            w1 = _time.perf_counter()
             self._loop(comps, data, start_time, n_steps, progress, events)
+            w2 = _time.perf_counter()
+            #: wall times (s) of the last run: set-up (load, instantiate, initialise) and stepping
+            self.timing = {"setup_s": w1 - w0, "loop_s": w2 - w1, "steps": n_steps}
         finally:
             for c in comps.values():
                 c.fmu.free()
@@ -266,35 +283,39 @@ class Master:
 
     def _transfer(self, comp: _Component, t: float, initial: bool = False) -> None:
         """Inputs of comp from the current outputs of its sources (one get per source group)."""
-        lib = comp.fmu.slave.dll
         for src, vrs, k, ptr in comp.groups:
-            if src.fmu.slave.dll.fmi2GetReal(src.fmu.slave.component, vrs, k, ptr) > 1:
+            if src.get(src.handle, vrs, k, ptr) > 1:
                 raise _call_error(src, "fmi2GetReal", t)
         n = len(comp.in_vr)
-        if n and lib.fmi2SetReal(comp.fmu.slave.component, comp.in_vr, n, comp.in_val) > 1:
+        if n and comp.set(comp.handle, comp.in_vr, ctypes.c_size_t(n), comp.in_val) > 1:
             raise _call_error(comp, "fmi2SetReal" + (" (initial values)" if initial else ""), t)
 
     def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
               progress: bool, events: list[tuple[int, _Component, Any, Any]]) -> None:
         h = self.step
         ordered = [comps[n] for n in self.order]
-        # per component: (dll, component handle, doStep, getReal, setReal, groups, in_vr, in_val, n_in,
-        #                 rec_vr, rec_n, rec_col)
+        c_h, c_t, one = ctypes.c_double(h), ctypes.c_double(t0), ctypes.c_int(1)
+        # per component: (component, handle, doStep, setReal, source groups, in_vr, in_val, n_in)
         plan = []
         for c in ordered:
-            dll = c.fmu.slave.dll
-            groups = [(g[0].fmu.slave.dll.fmi2GetReal, g[0].fmu.slave.component, g[1], g[2], g[3], g[0])
-                      for g in c.groups]
-            plan.append((c, c.fmu.slave.component, dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2SetReal, groups,
-                         c.in_vr, c.in_val, len(c.in_vr), c.rec_vr, c.rec_n, c.rec_col))
-        row_bytes = data.shape[1] * 8
-        base = data.ctypes.data
+            groups = [(g[0].get, g[0].handle, g[1], g[2], g[3], g[0]) for g in c.groups]
+            n_in = ctypes.c_size_t(len(c.in_vr)) if len(c.in_vr) else None
+            plan.append((c, c.handle, c.step, c.set, groups, c.in_vr, c.in_val, n_in))
         dptr = ctypes.POINTER(ctypes.c_double)
+        rows = data.ctypes.data
+        row_bytes = data.shape[1] * 8
+        recorders = [(c, c.get, c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), c.rec_col)
+                     for c in ordered if c.rec_n]
+        # one result pointer per recorder and row would be n_steps objects: move one pointer instead
+        rec_ptrs = [ctypes.cast(rows + 8 * col, dptr) for *_, col in recorders]
+        rec_addr = [ctypes.cast(p, ctypes.c_void_p) for p in rec_ptrs]
 
         def record(k: int) -> None:
-            for c, comp, _, get, _, _, _, _, _, rec_vr, rec_n, col in plan:
-                if rec_n and get(comp, rec_vr, rec_n, ctypes.cast(base + k * row_bytes + 8 * col, dptr)) > 1:
+            for (c, get, handle, vr, n, col), p, a in zip(recorders, rec_ptrs, rec_addr, strict=True):
+                a.value = rows + k * row_bytes + 8 * col
+                if get(handle, vr, n, a) > 1:
                     raise _call_error(c, "fmi2GetReal", t0 + k * h)
+            del p
 
         record(0)
         jacobi = self.algorithm == "jacobi"
@@ -304,32 +325,34 @@ class Master:
         next_event = events[0][0] if events else -1
         for k in range(n_steps):
             t = t0 + k * h
+            c_t.value = t
             while k == next_event:
                 _, c, vr, val = events[ev]
-                if c.fmu.slave.dll.fmi2SetReal(c.fmu.slave.component, vr, 1, val) > 1:
+                if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:
                     raise _call_error(c, "fmi2SetReal (stimulus)", t)
                 ev += 1
                 next_event = events[ev][0] if ev < len(events) else -1
             if jacobi:
-                for c, comp, _, _, setr, groups, in_vr, in_val, n_in, _, _, _ in plan:
-                    for sget, scomp, svr, sn, ptr, src in groups:
-                        if sget(scomp, svr, sn, ptr) > 1:
+                for c, handle, _, setr, groups, in_vr, in_val, n_in in plan:
+                    for sget, shandle, svr, sn, ptr, src in groups:
+                        if sget(shandle, svr, sn, ptr) > 1:
                             raise _call_error(src, "fmi2GetReal", t)
-                    if n_in and setr(comp, in_vr, n_in, in_val) > 1:
+                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
                         raise _call_error(c, "fmi2SetReal", t)
-                for c, comp, step, *_ in plan:
-                    if step(comp, t, h, 1) > 1:
+                for c, handle, step, *_ in plan:
+                    if step(handle, c_t, c_h, one) > 1:
                         raise _call_error(c, "fmi2DoStep", t)
             else:
-                for c, comp, step, _, setr, groups, in_vr, in_val, n_in, _, _, _ in plan:
-                    for sget, scomp, svr, sn, ptr, src in groups:
-                        if sget(scomp, svr, sn, ptr) > 1:
+                for c, handle, step, setr, groups, in_vr, in_val, n_in in plan:
+                    for sget, shandle, svr, sn, ptr, src in groups:
+                        if sget(shandle, svr, sn, ptr) > 1:
                             raise _call_error(src, "fmi2GetReal", t)
-                    if n_in and setr(comp, in_vr, n_in, in_val) > 1:
+                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
                         raise _call_error(c, "fmi2SetReal", t)
-                    if step(comp, t, h, 1) > 1:
+                    if step(handle, c_t, c_h, one) > 1:
                         raise _call_error(c, "fmi2DoStep", t)
-            record(k + 1)
+            if recorders:
+                record(k + 1)
             if progress and (k + 1) % tick == 0:
                 el = _time.perf_counter() - wall
                 sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t + h:8.4f} s  "
