@@ -225,3 +225,46 @@ def tvfb_gain_margin(plant: PlantParameters, observer: PlantParameters, q: np.nd
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
     return float(lo)
+
+
+@dataclass
+class Tuning:
+    """Result of :func:`tune_tvfb`."""
+
+    k_TV: np.ndarray  #: tuned TVFB gains (V s/rad)
+    zeta_without: float  #: damping ratio of the dominant link mode without TVFB
+    zeta_with: float  #: … with the tuned gains
+    freq_with: float  #: its frequency with the tuned gains (Hz)
+    gain_margin: float  #: TVFB gain margin of the tuned gains
+    table: list[tuple[float, float, float, float]]  #: (k_TV1, k_TV2, zeta, gain margin) tried
+
+
+def tune_tvfb(plant: PlantParameters, observer: PlantParameters, q: np.ndarray, g: Gains,
+              k1: np.ndarray | None = None, k2: np.ndarray | None = None,
+              min_margin: float = 2.0) -> Tuning:
+    """Grid search of (k_TV1, k_TV2) (k_TV3..6 kept) maximising the damping of the dominant link
+    mode with a TVFB gain margin of at least ``min_margin``."""
+    k1 = np.linspace(0.0, 0.3, 7) if k1 is None else k1
+    k2 = np.linspace(0.0, 0.3, 7) if k2 is None else k2
+    table = []
+    best: tuple[float, np.ndarray, float, float] | None = None
+    without = None
+    for a in k1:
+        for b in k2:
+            if a == 0 and b == 0:
+                continue
+            kt = g.k_TV.copy()
+            kt[0], kt[1] = a, b
+            gg = Gains(**{**g.__dict__, "k_TV": kt, "tvfb": True})
+            if spectral_radius(closed_loop_matrix(plant, observer, q, gg)) >= MARGINAL:
+                table.append((a, b, float("nan"), 0.0))
+                continue
+            m0, m1 = track_mode(plant, observer, q, gg, steps=10)
+            without = m0
+            gm = tvfb_gain_margin(plant, observer, q, gg)
+            table.append((a, b, m1.zeta, gm))
+            if gm >= min_margin and (best is None or m1.zeta > best[0]):
+                best = (m1.zeta, kt, m1.freq, gm)
+    if best is None or without is None:
+        raise ValueError(f"no TVFB gains on the grid reach a gain margin of {min_margin}")
+    return Tuning(best[1], without.zeta, best[0], best[2], best[3], table)

@@ -301,21 +301,18 @@ class Master:
             groups = [(g[0].get, g[0].handle, g[1], g[2], g[3], g[0]) for g in c.groups]
             n_in = ctypes.c_size_t(len(c.in_vr)) if len(c.in_vr) else None
             plan.append((c, c.handle, c.step, c.set, groups, c.in_vr, c.in_val, n_in))
-        dptr = ctypes.POINTER(ctypes.c_double)
         rows = data.ctypes.data
         row_bytes = data.shape[1] * 8
         recorders = [(c, c.get, c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), c.rec_col)
                      for c in ordered if c.rec_n]
-        # one result pointer per recorder and row would be n_steps objects: move one pointer instead
-        rec_ptrs = [ctypes.cast(rows + 8 * col, dptr) for *_, col in recorders]
-        rec_addr = [ctypes.cast(p, ctypes.c_void_p) for p in rec_ptrs]
+        # one pointer object per recorder, moved along the rows (no objects per step)
+        rec_addr = [ctypes.c_void_p(rows + 8 * col) for *_, col in recorders]
 
         def record(k: int) -> None:
-            for (c, get, handle, vr, n, col), p, a in zip(recorders, rec_ptrs, rec_addr, strict=True):
+            for (c, get, handle, vr, n, col), a in zip(recorders, rec_addr, strict=True):
                 a.value = rows + k * row_bytes + 8 * col
                 if get(handle, vr, n, a) > 1:
                     raise _call_error(c, "fmi2GetReal", t0 + k * h)
-            del p
 
         record(0)
         jacobi = self.algorithm == "jacobi"
