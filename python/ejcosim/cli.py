@@ -106,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     r.add_argument("--fmu", type=Path, default=ROOT / "fmus" / "ElasticJointRobot.fmu",
                    help="the plant FMU (default: fmus/ElasticJointRobot.fmu)")
+    e = sub.add_parser("experiments", help="run the paper's experiments: figures, CSV and summary.md")
+    e.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     s = sub.add_parser("simulate", help="run the closed loop (trajectory, controller, plant), fmpy master")
     s.add_argument("--stop-time", type=float, default=4.0, help="simulated time (s, default 4)")
     s.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
@@ -118,6 +120,12 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
+    if a.command == "experiments":
+        from .experiments import run_all
+
+        run_all(a.out)
+        print((a.out / "summary.md").read_text())
+        return 0
     if a.command == "simulate":
         a.csv.parent.mkdir(parents=True, exist_ok=True)
         try:

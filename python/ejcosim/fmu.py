@@ -7,7 +7,6 @@ time kept as ``t0 + k·h`` and errors that name the instance, the FMI call and t
 
 from __future__ import annotations
 
-import ctypes
 import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -24,7 +23,6 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
-from fmpy.logging import addLoggerProxy
 
 __all__ = ["FMU", "FMUError", "Variable"]
 
@@ -69,14 +67,16 @@ class FMU:
         self.messages: list[tuple[str, str]] = []
 
         def log(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-            self.messages.append((category.decode(), message.decode()))
+            # the message is a printf format; the package's FMUs pass no arguments and escape '%'
+            self.messages.append((category.decode(), message.decode().replace("%%", "%")))
 
-        # the FMU's variadic logger goes through fmpy's C proxy, which formats the message
+        # The logger is registered directly, one callback per instance. (fmpy's addLoggerProxy,
+        # which formats variadic arguments, keeps a single global target: with several FMUs in
+        # one process every message would reach the instance instantiated last.)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(self._callbacks))
         self.slave: FMU2Slave | None = FMU2Slave(
             guid=self.md.guid, unzipDirectory=self._dir,
             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)

@@ -1,0 +1,443 @@
+"""The paper's experiments on the closed loop, run with the fmpy master (SPEC sections 4, 5, 10).
+
+Each function runs the three FMUs and returns result arrays and figures of merit; the figures
+are drawn by :mod:`ejcosim.plotting` from those arrays only. Units: SI inside; figures of merit
+state theirs (µm, mm, dB, s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import read_model_description
+
+from .master import ROOT, default_system
+
+TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
+
+#: Signals recorded in every closed-loop run.
+OUTPUTS = (
+    f"{TG}.q_ref", f"{TG}.qd_ref", f"{TG}.p_ref", f"{TG}.v_ref",
+    f"{MC}.u", f"{MC}.tau_FF", f"{MC}.tau_FF1", f"{MC}.tau_FF2", f"{MC}.tau_TVFB",
+    f"{MC}.omega_L_hat", f"{MC}.omega_M_hat",
+    f"{EJR}.theta_M", f"{EJR}.omega_M", f"{EJR}.theta_L", f"{EJR}.omega_L",
+    f"{EJR}.p_tip", f"{EJR}.v_tip", f"{EJR}.p_motor_tip",
+)
+
+
+def defaults(model: str, fmu_dir: Path | None = None) -> dict[str, float]:
+    """Start values (= compiled defaults) of a built FMU's parameters, by scalar name."""
+    md = read_model_description(str((fmu_dir or ROOT / "fmus") / f"{model}.fmu"))
+    out: dict[str, float] = {}
+    for v in md.modelVariables:
+        if v.causality == "parameter" and v.start is not None:
+            out[v.name] = float(v.start) if v.type == "Real" else (
+                v.start in ("true", "1", True) if v.type == "Boolean" else int(v.start))
+    return out
+
+
+def column(result: np.ndarray, name: str) -> np.ndarray:
+    """An array signal ``Comp.var`` of a result as (time, elements), or a scalar one as (time,)."""
+    if name in result.dtype.names:
+        return result[name]
+    cols = [n for n in result.dtype.names if n.startswith(name + "[")]
+    if not cols:
+        raise KeyError(f"{name} was not recorded")
+    return np.column_stack([result[c] for c in cols])
+
+
+@dataclass
+class Run:
+    """One closed-loop run: its settings, the result array and derived figures."""
+
+    label: str  #: legend label
+    parameters: dict[str, dict[str, Any]]  #: component → parameter overrides
+    result: np.ndarray  #: structured result array (time + OUTPUTS)
+    metrics: dict[str, float] = field(default_factory=dict)  #: figures of merit
+
+
+def run_closed_loop(stop_time: float, parameters: Mapping[str, Mapping[str, Any]], label: str = "",
+                    algorithm: str = "gauss-seidel", outputs: tuple[str, ...] = OUTPUTS,
+                    stimuli: tuple = ()) -> Run:
+    """Run the paper's closed loop with parameter overrides."""
+    params = {k: dict(v) for k, v in parameters.items()}
+    result = default_system(algorithm=algorithm).run(stop_time, params, outputs, stimuli=stimuli)
+    return Run(label, params, result)
+
+
+def deflected_start(q: np.ndarray) -> np.ndarray:
+    """Motor-side start posture q0 (rad) for a steady start with the static deflection
+    compensation on: q + K_G⁻¹ g_L(q), nominal parameters (SPEC 4.6)."""
+    from .model.paramsets import read_ssv
+    from .model.pinocchio_reference import PinocchioArm
+
+    p = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+    return np.asarray(q) + PinocchioArm(p.pi_vector()).gravity(np.asarray(q)) / p.array("k_G")
+
+
+def switches(tvfb: bool = True, ff: bool = True, friction: bool = True, deflection: bool = False,
+             k_TV: list[float] | None = None, q_start: np.ndarray | None = None) -> dict[str, dict[str, Any]]:
+    """Parameter overrides for the usual on/off comparisons; ``q_start``: the link-side start
+    posture when it is not the default q_A (the plant's q0 follows, deflected if compensating)."""
+    mc: dict[str, Any] = {"enable_TVFB": tvfb, "enable_FF": ff, "deflection_compensation": deflection}
+    p: dict[str, dict[str, Any]] = {MC: mc, EJR: {}}
+    if k_TV is not None:
+        mc["k_TV"] = list(k_TV)
+    if not friction:
+        p[EJR]["f_M"] = [0.0] * 6
+        mc["f_M"] = [0.0] * 6
+    if deflection or q_start is not None:
+        q = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0]) if q_start is None else np.asarray(q_start)
+        p[EJR]["q0"] = list(deflected_start(q) if deflection else q)
+    return p
+
+
+# ---------------------------------------------------------------------------------------- PTP
+
+
+@dataclass(frozen=True)
+class PTPTiming:
+    """Timing of the PTP reciprocal move (s)."""
+
+    t_start: float  #: first move starts
+    T_move: float  #: duration of one move
+    T_dwell: float  #: dwell at each end
+
+    def move_windows(self, n: int = 2) -> list[tuple[float, float]]:
+        """(start, end) of the first n moves."""
+        out = []
+        for k in range(n):
+            t0 = self.t_start + k * (self.T_move + self.T_dwell)
+            out.append((t0, t0 + self.T_move))
+        return out
+
+
+def ptp_timing(parameters: Mapping[str, Mapping[str, Any]]) -> PTPTiming:
+    """PTP timing from the trajectory defaults and overrides."""
+    d = defaults(TG)
+    over = parameters.get(TG, {})
+    return PTPTiming(float(over.get("t_start", d["t_start"])), float(over.get("T_move", d["T_move"])),
+                     float(over.get("T_dwell", d["T_dwell"])))
+
+
+def residual_vibration(run: Run, timing: PTPTiming, band: float = 10e-6) -> dict[str, float]:
+    """Residual vibration of the vertical tip position after each of the two moves.
+
+    Over the dwell after the reference stops: RMS of z_tip minus its final value (the mean of the
+    last 50 ms of the dwell), in µm; settling time to ±``band`` around it (s, from the end of the
+    move; NaN if it never settles within the dwell).
+    """
+    t = run.result["time"]
+    z = column(run.result, f"{EJR}.p_tip")[:, 2]
+    out: dict[str, float] = {}
+    for k, (_, t_end) in enumerate(timing.move_windows(2), start=1):
+        if t_end + timing.T_dwell > t[-1] + 1e-9:  # this move's dwell is not in the run
+            break
+        sel = (t >= t_end) & (t <= t_end + timing.T_dwell)
+        tt, zz = t[sel], z[sel]
+        final = zz[tt >= tt[-1] - 0.05].mean()
+        dev = zz - final
+        out[f"rms_um_{k}"] = float(np.sqrt(np.mean(dev**2)) * 1e6)
+        outside = np.nonzero(np.abs(dev) > band)[0]
+        if len(outside) == 0:
+            out[f"settle_s_{k}"] = 0.0
+        elif outside[-1] == len(dev) - 1:
+            out[f"settle_s_{k}"] = float("nan")
+        else:
+            out[f"settle_s_{k}"] = float(tt[outside[-1] + 1] - t_end)
+    return out
+
+
+def tip_error_ptp(run: Run, timing: PTPTiming) -> dict[str, float]:
+    """Tip error |p_tip - p_ref| during the moves: maximum and RMS (mm)."""
+    t = run.result["time"]
+    err = np.linalg.norm(column(run.result, f"{EJR}.p_tip") - column(run.result, f"{TG}.p_ref"), axis=1)
+    sel = np.zeros_like(t, dtype=bool)
+    for a, b in timing.move_windows(2):
+        sel |= (t >= a) & (t <= b)
+    return {"max_mm": float(err[sel].max() * 1e3), "rms_mm": float(np.sqrt(np.mean(err[sel] ** 2)) * 1e3)}
+
+
+def observer_error(run: Run, timing: PTPTiming) -> dict[str, float]:
+    """RMS of omega_L_hat minus the true link velocity one sample earlier, relative to the RMS
+    link velocity, during the moves and (absolute, rad/s) in the dwells."""
+    t = run.result["time"]
+    est = column(run.result, f"{MC}.omega_L_hat")[1:]
+    true = column(run.result, f"{EJR}.omega_L")[:-1]
+    t = t[1:]
+    move = np.zeros_like(t, dtype=bool)
+    for a, b in timing.move_windows(2):
+        move |= (t >= a) & (t <= b)
+    dwell = ~move & (t > timing.t_start)
+    e = est - true
+    rel = np.sqrt(np.mean(e[move] ** 2)) / np.sqrt(np.mean(true[move] ** 2))
+    return {"move_rel": float(rel), "dwell_rms": float(np.sqrt(np.mean(e[dwell] ** 2)))}
+
+
+def ptp_runs(friction: bool = True, k_TV: list[float] | None = None, deflection: bool = False,
+             extra: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Run]:
+    """The PTP move with and without TVFB and feedforward (Figs. 8-10)."""
+    runs: dict[str, Run] = {}
+    cases = {"FF + TVFB": (True, True), "FF only": (False, True), "TVFB only": (True, False),
+             "neither": (False, False)}
+    for label, (tvfb, ff) in cases.items():
+        p = switches(tvfb=tvfb, ff=ff, friction=friction, k_TV=k_TV, deflection=deflection)
+        for comp, values in (extra or {}).items():
+            p.setdefault(comp, {}).update(values)
+        timing = ptp_timing(p)
+        stop = timing.t_start + 2 * (timing.T_move + timing.T_dwell)
+        run = run_closed_loop(stop, p, label)
+        run.metrics.update(residual_vibration(run, timing))
+        run.metrics.update(tip_error_ptp(run, timing))
+        runs[label] = run
+    return runs
+
+
+def db(a: float, b: float) -> float:
+    """20 log10(a / b) (dB)."""
+    return float(20 * np.log10(a / b))
+
+
+# ---------------------------------------------------------------------------------------- CP
+
+
+def initial_posture(tg_parameters: Mapping[str, Any]) -> np.ndarray:
+    """q_ref at t0 of a trajectory set-up (rad), read from the TrajectoryGenerator in
+    initialization mode: the plant's and controller's q0 for a run that starts on the path."""
+    from .fmu import FMU
+
+    with FMU(ROOT / "fmus" / f"{TG}.fmu") as f:
+        f._call("fmi2SetupExperiment", f.slave.setupExperiment, None, 0.0)
+        if tg_parameters:
+            f.set(dict(tg_parameters))
+        f._call("fmi2EnterInitializationMode", f.slave.enterInitializationMode)
+        return np.asarray(f.get("q_ref"))
+
+
+def path_distance(p: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point of p (N×3) to the polyline through the reference points."""
+    a, b = ref[:-1], ref[1:]
+    d = b - a
+    keep = np.linalg.norm(d, axis=1) > 1e-12
+    a, d = a[keep], d[keep]
+    if len(a) == 0:
+        return np.linalg.norm(p - ref[0], axis=1)
+    out = np.empty(len(p))
+    dd = np.einsum("ij,ij->i", d, d)
+    for i in range(0, len(p), 256):
+        pp = p[i:i + 256, None, :]
+        s = np.clip(np.einsum("nij,ij->ni", pp - a, d) / dd, 0.0, 1.0)
+        dist = np.linalg.norm(pp - (a + s[..., None] * d), axis=2)
+        out[i:i + 256] = dist.min(axis=1)
+    return out
+
+
+def cp_window(run: Run) -> tuple[float, float]:
+    """(start, end) of the path motion (s): where the tip reference velocity is non-zero."""
+    t = run.result["time"]
+    moving = np.nonzero(np.linalg.norm(column(run.result, f"{TG}.v_ref"), axis=1) > 1e-9)[0]
+    return float(t[moving[0]]), float(t[moving[-1]])
+
+
+def cp_metrics(run: Run) -> dict[str, float]:
+    """CP: distance of the tip to the reference path during the motion (max, RMS in mm), distance
+    to the reference point (the lag included: ``point_max_mm``, ``point_rms_mm``), and the residual
+    vibration at P1 after it (RMS of z minus its final value, µm)."""
+    t = run.result["time"]
+    t0, t1 = cp_window(run)
+    sel = (t >= t0) & (t <= t1)
+    ref = column(run.result, f"{TG}.p_ref")
+    p = column(run.result, f"{EJR}.p_tip")
+    dist = path_distance(p[sel], ref[sel][::4])
+    point = np.linalg.norm(p[sel] - ref[sel], axis=1)
+    z = p[t > t1, 2]
+    final = z[-200:].mean()
+    return {"max_mm": float(dist.max() * 1e3), "rms_mm": float(np.sqrt(np.mean(dist**2)) * 1e3),
+            "point_max_mm": float(point.max() * 1e3), "point_rms_mm": float(np.sqrt(np.mean(point**2)) * 1e3),
+            "residual_rms_um": float(np.sqrt(np.mean((z - final) ** 2)) * 1e6)}
+
+
+def cp_runs(dwell_after: float = 0.6, deflection: bool = False) -> dict[str, Run]:
+    """The CP square with and without TVFB and feedforward (Figs. 11-15)."""
+    tg = {"mode": 2}
+    q0 = initial_posture(tg)
+    stop = 2.3 + dwell_after
+    runs: dict[str, Run] = {}
+    for label, (tvfb, ff) in {"FF + TVFB": (True, True), "FF only": (False, True),
+                              "TVFB only": (True, False), "neither": (False, False)}.items():
+        p = switches(tvfb=tvfb, ff=ff, deflection=deflection, q_start=q0)
+        p[TG] = dict(tg)
+        run = run_closed_loop(stop, p, label)
+        run.metrics.update(cp_metrics(run))
+        runs[label] = run
+    return runs
+
+
+# ------------------------------------------------------------------- velocity step, disturbance
+
+
+def step_runs(joint: int = 2, velocity: float = 50.0, duration: float = 0.3) -> dict[str, Run]:
+    """Motor-velocity step on one joint (Fig. 6a/7), with and without TVFB, feedforward off as
+    in the paper's step tests."""
+    runs: dict[str, Run] = {}
+    for label, tvfb in (("without TVFB", False), ("with TVFB", True)):
+        p = switches(tvfb=tvfb, ff=False)
+        p[TG] = {"mode": 3, "step_joint": joint, "step_velocity": velocity, "step_duration": duration}
+        runs[label] = run_closed_loop(0.1 + duration + 0.4, p, label)
+    return runs
+
+
+def disturbance_runs(joint: int = 2, torque: float = 50.0, t_on: float = 0.1,
+                     t_off: float = 0.4) -> dict[str, Run]:
+    """Link-side disturbance torque step on one joint at rest (Fig. 6b), with and without TVFB."""
+    runs: dict[str, Run] = {}
+    stim = ((t_on, f"{EJR}.tau_dist[{joint}]", torque), (t_off, f"{EJR}.tau_dist[{joint}]", 0.0))
+    for label, tvfb in (("without TVFB", False), ("with TVFB", True)):
+        p = switches(tvfb=tvfb)
+        p[TG] = {"mode": 3, "step_velocity": 0.0}
+        runs[label] = run_closed_loop(t_off + 0.5, p, label, stimuli=stim)
+    return runs
+
+
+# ---------------------------------------------------------------------------- the whole set
+
+
+def _csv(run: Run, path: Path, prefixes: tuple[str, ...], every: int = 4) -> Path:
+    """Write the chosen columns of a run, every ``every``-th sample, as CSV."""
+    from .master import write_csv
+
+    names = ["time"] + [n for n in run.result.dtype.names if n.startswith(prefixes)]
+    return write_csv(run.result[names][::every], path)
+
+
+def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
+    """Run every experiment of the paper, write its figures (PNG) and data (CSV) into ``out`` and
+    a summary of the figures of merit (``summary.md``); returns the summary values."""
+    from . import plotting
+    from .closed_loop import Gains, track_mode, tune_tvfb, tvfb_gain_margin
+    from .model.paramsets import read_ssv
+
+    out.mkdir(parents=True, exist_ok=True)
+    say = print if progress else (lambda *a, **k: None)
+    summary: dict[str, Any] = {}
+
+    say("velocity step and disturbance (Figs. 6, 7) ...")
+    steps = step_runs()
+    plotting.fig_step(steps, 2, out / "fig06_velocity_step.png", "Fig. 6a/7: motor-velocity step on joint 2")
+    dist = disturbance_runs()
+    plotting.fig_step(dist, 2, out / "fig06b_disturbance.png", "Fig. 6b: disturbance torque step on joint 2")
+    for label, run in steps.items():
+        _csv(run, out / f"fig06_velocity_step_{label.replace(' ', '_')}.csv",
+             (f"{EJR}.omega", f"{MC}.omega", f"{MC}.u"))
+
+    say("PTP reciprocal move (Figs. 8-10) ...")
+    ptp = ptp_runs()
+    timing = ptp_timing({})
+    plotting.fig_ptp_references(ptp["FF + TVFB"], out / "fig08_ptp_references.png")
+    plotting.fig_ptp_currents(ptp, out / "fig09_ptp_currents.png")
+    plotting.fig_ptp_tip(ptp, out / "fig10_ptp_tip.png")
+    for label, run in ptp.items():
+        _csv(run, out / f"ptp_{label.replace(' ', '_').replace('+', 'and')}.csv",
+             (f"{TG}.q_ref", f"{TG}.p_ref", f"{MC}.u", f"{MC}.tau", f"{EJR}.p_tip", f"{EJR}.p_motor_tip"))
+    summary["ptp"] = {k: r.metrics for k, r in ptp.items()}
+    summary["observer"] = observer_error(ptp["FF + TVFB"], timing)
+    on = ptp["FF + TVFB"].result
+    t = on["time"]
+    move = np.zeros_like(t, dtype=bool)
+    for a, b in timing.move_windows(2):
+        move |= (t >= a) & (t <= b)
+    u, f2 = column(on, f"{MC}.u")[move], column(on, f"{MC}.tau_FF2")[move]
+    summary["ff_share"] = float(np.sqrt(np.mean((u - f2) ** 2)) / np.sqrt(np.mean(u**2)))
+    ptp_nf = ptp_runs(friction=False)
+    summary["ptp_no_friction"] = {k: r.metrics for k, r in ptp_nf.items()}
+    ptp_dc = ptp_runs(deflection=True)
+    summary["ptp_deflection"] = {k: r.metrics for k, r in ptp_dc.items()}
+
+    say("linearised closed loop and TVFB tuning ...")
+    plant = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+    q = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
+    g = Gains()
+    m0, m1 = track_mode(plant, plant, q, g)
+    gm = tvfb_gain_margin(plant, plant, q, g)
+    tuned = tune_tvfb(plant, plant, q, g, k1=np.linspace(0.0, 0.3, 7), k2=np.linspace(0.0, 0.3, 13))
+    summary["linear"] = {"f_without": m0.freq, "zeta_without": m0.zeta, "f_with": m1.freq,
+                         "zeta_with": m1.zeta, "gain_margin": gm, "tuned_k_TV": tuned.k_TV.tolist(),
+                         "tuned_zeta": tuned.zeta_with, "tuned_gain_margin": tuned.gain_margin}
+    ptp_tuned = ptp_runs(k_TV=tuned.k_TV.tolist())
+    summary["ptp_tuned"] = {k: r.metrics for k, r in ptp_tuned.items()}
+    ptp_tuned_nf = ptp_runs(friction=False, k_TV=tuned.k_TV.tolist())
+    summary["ptp_tuned_no_friction"] = {k: r.metrics for k, r in ptp_tuned_nf.items()}
+
+    say("CP square (Figs. 11-15) ...")
+    cp = cp_runs()
+    plotting.fig_cp_path(cp, out / "fig11_cp_path.png")
+    plotting.fig_cp_velocity(cp["FF + TVFB"], out / "fig12_cp_velocity.png")
+    p4 = column(cp["FF + TVFB"].result, f"{TG}.p_ref")
+    corner = p4[np.argmax(p4[:, 1] - p4[:, 0])]  # P4: largest y, smallest x
+    pair = {k: cp[k] for k in ("FF + TVFB", "FF only")}
+    plotting.fig_cp_corner(pair, corner, out / "fig13_cp_corner_P4.png")
+    plotting.fig_cp_vertical(pair, out / "fig14_15_cp_vertical.png",
+                             t_end=cp_window(cp["FF + TVFB"])[1])
+    for label, run in cp.items():
+        _csv(run, out / f"cp_{label.replace(' ', '_').replace('+', 'and')}.csv",
+             (f"{TG}.p_ref", f"{TG}.v_ref", f"{EJR}.p_tip", f"{EJR}.v_tip", f"{MC}.u"))
+    summary["cp"] = {k: r.metrics for k, r in cp.items()}
+    summary["cp_deflection"] = {k: r.metrics for k, r in cp_runs(deflection=True).items()}
+    (out / "summary.md").write_text(summary_markdown(summary))
+    say(f"wrote the figures, CSV files and summary.md to {out}")
+    return summary
+
+
+def summary_markdown(s: Mapping[str, Any]) -> str:
+    """The figures of merit as Markdown tables."""
+    lines = ["# The paper's experiments: figures of merit", ""]
+
+    def ptp_table(title: str, runs: Mapping[str, Mapping[str, float]]) -> None:
+        lines.extend([f"## {title}", "",
+                      "| case | residual RMS after move 1 / 2 (µm) | settling to ±10 µm (s) | "
+                      "tip error during moves max / RMS (mm) |", "|---|---|---|---|"])
+        for k, m in runs.items():
+            lines.append(f"| {k} | {m['rms_um_1']:.1f} / {m['rms_um_2']:.1f} | "
+                         f"{m['settle_s_1']:.3f} / {m['settle_s_2']:.3f} | "
+                         f"{m['max_mm']:.2f} / {m['rms_mm']:.2f} |")
+        on, off = runs["FF + TVFB"], runs["FF only"]
+        lines.extend(["", f"TVFB: {db(on['rms_um_1'], off['rms_um_1']):+.1f} dB (move 1), "
+                      f"{db(on['rms_um_2'], off['rms_um_2']):+.1f} dB (move 2); "
+                      "feedforward divides the largest "
+                      f"tip error by {runs['neither']['max_mm'] / on['max_mm']:.1f} (with TVFB) and "
+                      f"{runs['TVFB only']['max_mm'] / runs['FF + TVFB']['max_mm']:.1f}.", ""])
+
+    ptp_table("PTP, Table 2 gains", s["ptp"])
+    ptp_table("PTP, Table 2 gains, Coulomb friction zero", s["ptp_no_friction"])
+    ptp_table("PTP, static deflection compensation", s["ptp_deflection"])
+    ptp_table("PTP, TVFB gains tuned on the linearised loop", s["ptp_tuned"])
+    ptp_table("PTP, tuned gains, Coulomb friction zero", s["ptp_tuned_no_friction"])
+    lin = s["linear"]
+    lines.extend(["## Linearised closed loop at [0, 90, 0, 0, 0, 0]°", "",
+                  f"Dominant link mode: {lin['f_without']:.2f} Hz, ζ = {lin['zeta_without']:.3f} "
+                  "without TVFB; "
+                  f"{lin['f_with']:.2f} Hz, ζ = {lin['zeta_with']:.3f} with the Table 2 gains "
+                  f"({lin['zeta_with'] / lin['zeta_without']:.2f}×), "
+                  f"TVFB gain margin {lin['gain_margin']:.2f}. "
+                  f"Tuned for a gain margin ≥ 2: k_TV = {[round(x, 3) for x in lin['tuned_k_TV']]}, "
+                  f"ζ = {lin['tuned_zeta']:.3f}, gain margin {lin['tuned_gain_margin']:.2f}.", ""])
+    ob = s["observer"]
+    lines.extend([f"Observer (plant's own parameters): RMS error of the link-velocity estimate against the "
+                  f"truth one sample earlier {100 * ob['move_rel']:.2f} % of the RMS link velocity "
+                  "during the "
+                  f"moves; {ob['dwell_rms']:.2e} rad/s RMS in the dwells.", "",
+                  f"Feedforward share: RMS(u − τ_FF2) / RMS(u) = {s['ff_share']:.3f} during the moves.", ""])
+    for key, title in (("cp", "CP square"), ("cp_deflection", "CP square, static deflection compensation")):
+        lines.extend([f"## {title}", "", "| case | distance to the path max / RMS (mm) | "
+                      "distance to the reference point max / RMS (mm) | residual at P1 RMS (µm) |",
+                      "|---|---|---|---|"])
+        for k, m in s[key].items():
+            lines.append(f"| {k} | {m['max_mm']:.2f} / {m['rms_mm']:.2f} | {m['point_max_mm']:.2f} / "
+                         f"{m['point_rms_mm']:.2f} | {m['residual_rms_um']:.1f} |")
+        lines.append("")
+    lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,166 @@
+"""Figures of the paper's experiments, drawn from result arrays only (no simulation here)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .experiments import EJR, MC, TG, Run, column  # noqa: E402
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def fig_ptp_references(run: Run, path: Path) -> Path:
+    """Fig. 8: the PTP joint references (deg)."""
+    t = run.result["time"]
+    q = np.degrees(column(run.result, f"{TG}.q_ref"))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for j in range(6):
+        ax.plot(t, q[:, j] - q[0, j], label=f"joint {j + 1}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("q_ref − q_A (deg)")
+    ax.set_title("Fig. 8: PTP reciprocal move references")
+    ax.legend(ncol=3)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_ptp_currents(runs: Mapping[str, Run], path: Path) -> Path:
+    """Fig. 9: motor current references of joints 1-3 with/without TVFB, and the FF components."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    on, off = runs["FF + TVFB"], runs["FF only"]
+    t = on.result["time"]
+    for j, ax in enumerate(axes):
+        ax.plot(t, column(off.result, f"{MC}.u")[:, j], label="u, without TVFB", lw=1)
+        ax.plot(t, column(on.result, f"{MC}.u")[:, j], label="u, with TVFB", lw=1)
+        ax.plot(t, column(on.result, f"{MC}.tau_FF2")[:, j], "--", label="τ_FF2 (rigid-joint model)", lw=1)
+        ax.plot(t, column(on.result, f"{MC}.tau_TVFB")[:, j], ":", label="τ_TVFB", lw=1)
+        ax.set_ylabel(f"joint {j + 1} (V)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=2)
+    axes[0].set_title("Fig. 9: motor current references and feedforward components")
+    axes[-1].set_xlabel("time (s)")
+    return _save(fig, path)
+
+
+def fig_ptp_tip(runs: Mapping[str, Run], path: Path) -> Path:
+    """Fig. 10: vertical arm-tip position (link side, virtual motor, reference) ± TVFB."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for ax, label in zip(axes, ("FF only", "FF + TVFB"), strict=True):
+        r = runs[label].result
+        t = r["time"]
+        z0 = column(r, f"{TG}.p_ref")[0, 2]
+        ax.plot(t, (column(r, f"{EJR}.p_tip")[:, 2] - z0) * 1e3, label="arm tip (link side)")
+        ax.plot(t, (column(r, f"{EJR}.p_motor_tip")[:, 2] - z0) * 1e3, "--", label="virtual motor")
+        ax.plot(t, (column(r, f"{TG}.p_ref")[:, 2] - z0) * 1e3, "-.", label="reference")
+        ax.set_ylabel("z − z_ref(0) (mm)")
+        m = runs[label].metrics
+        ax.set_title(f"{label}: residual RMS {m['rms_um_1']:.1f} / {m['rms_um_2']:.1f} µm")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Fig. 10: vertical arm-tip position with and without TVFB")
+    return _save(fig, path)
+
+
+def fig_cp_path(runs: Mapping[str, Run], path: Path) -> Path:
+    """Fig. 11: the CP square in the X0-Y0 plane (reference and tip)."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ref = column(next(iter(runs.values())).result, f"{TG}.p_ref")
+    ax.plot(ref[:, 0], ref[:, 1], "k--", label="reference", lw=1)
+    for label, run in runs.items():
+        p = column(run.result, f"{EJR}.p_tip")
+        ax.plot(p[:, 0], p[:, 1], label=label, lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x0 (m)")
+    ax.set_ylabel("y0 (m)")
+    ax.set_title("Fig. 11: 0.2 m square CP path")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_cp_velocity(run: Run, path: Path) -> Path:
+    """Fig. 12: base-frame velocity references of the CP path."""
+    t = run.result["time"]
+    v = column(run.result, f"{TG}.v_ref")
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for k, n in enumerate("xyz"):
+        ax.plot(t, v[:, k], label=f"v_{n}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("velocity reference (m/s)")
+    ax.set_title("Fig. 12: base-frame velocity references")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_cp_corner(runs: Mapping[str, Run], corner: np.ndarray, path: Path, half: float = 0.02) -> Path:
+    """Fig. 13: tip path around a corner (±half m), with and without TVFB."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ref = column(next(iter(runs.values())).result, f"{TG}.p_ref")
+    sel = np.all(np.abs(ref[:, :2] - corner[:2]) < half, axis=1)
+    ax.plot(ref[sel, 0] * 1e3, ref[sel, 1] * 1e3, "k--", label="reference")
+    for label, run in runs.items():
+        p = column(run.result, f"{EJR}.p_tip")
+        s = np.all(np.abs(p[:, :2] - corner[:2]) < half, axis=1)
+        ax.plot(p[s, 0] * 1e3, p[s, 1] * 1e3, ".", ms=1.5, label=label)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x0 (mm)")
+    ax.set_ylabel("y0 (mm)")
+    ax.set_title("Fig. 13: accuracy around corner P4")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_cp_vertical(runs: Mapping[str, Run], path: Path, t_end: float | None = None) -> Path:
+    """Fig. 14/15: vertical tip velocity during the path and residual vibration at P1."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7))
+    for label, run in runs.items():
+        r = run.result
+        t = r["time"]
+        axes[0].plot(t, column(r, f"{EJR}.v_tip")[:, 2] * 1e3, label=label, lw=1)
+        z = column(r, f"{EJR}.p_tip")[:, 2]
+        sel = t >= (t_end if t_end is not None else t[-1] - 0.5)
+        axes[1].plot(t[sel], (z[sel] - z[-1]) * 1e6, label=label, lw=1)
+    axes[0].set_ylabel("v_z tip (mm/s)")
+    axes[0].set_title("Fig. 14: vertical tip velocity during the CP path")
+    axes[1].set_ylabel("z − z_final (µm)")
+    axes[1].set_xlabel("time (s)")
+    axes[1].set_title("Fig. 15: residual vibration at the final position P1")
+    for ax in axes:
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_step(runs: Mapping[str, Run], joint: int, path: Path, title: str) -> Path:
+    """Figs. 6/7: motor velocity and the observer's link velocity vs the true one, ± TVFB."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    j = joint - 1
+    for label, run in runs.items():
+        r = run.result
+        t = r["time"]
+        axes[0].plot(t, column(r, f"{EJR}.omega_M")[:, j], label=f"θ̇_M {label}", lw=1)
+        axes[1].plot(t, column(r, f"{EJR}.omega_L")[:, j], label=f"θ̇_L true, {label}", lw=1)
+        axes[1].plot(t, column(r, f"{MC}.omega_L_hat")[:, j], "--", label=f"θ̇_L observer, {label}", lw=1)
+    axes[0].set_ylabel(f"motor velocity {joint} (rad/s)")
+    axes[1].set_ylabel(f"link velocity {joint} (rad/s)")
+    axes[1].set_xlabel("time (s)")
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
