@@ -69,6 +69,7 @@ $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
 
 main: fmus
 	$(PY) -m ejcosim plant-report --out out
+	$(PY) -m ejcosim experiments --out out
 
 test: fmus lint
 	$(PY) -m pytest -q tests

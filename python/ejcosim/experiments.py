@@ -371,6 +371,7 @@ def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
     summary["ptp_tuned"] = {k: r.metrics for k, r in ptp_tuned.items()}
     ptp_tuned_nf = ptp_runs(friction=False, k_TV=tuned.k_TV.tolist())
     summary["ptp_tuned_no_friction"] = {k: r.metrics for k, r in ptp_tuned_nf.items()}
+    summary["settling"] = {"Table 2": settling_runs(), "tuned": settling_runs(tuned.k_TV.tolist())}
 
     say("CP square (Figs. 11-15) ...")
     cp = cp_runs()
@@ -392,6 +393,26 @@ def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
     return summary
 
 
+def _settle(x: float) -> str:
+    """A settling time (s) for a table; NaN means not settled within the dwell."""
+    return "not in dwell" if np.isnan(x) else f"{x:.3f}"
+
+
+def settling_runs(k_TV: list[float] | None = None, dwell: float = 2.0) -> dict[str, float]:
+    """Settling time to ±10 µm after the first move with a long dwell: with/without TVFB, with and
+    without Coulomb friction (s; NaN if not settled within ``dwell``)."""
+    out = {}
+    for fr in (True, False):
+        for tvfb in (True, False):
+            p = switches(tvfb=tvfb, friction=fr, k_TV=k_TV)
+            p[TG] = {"T_dwell": dwell}
+            timing = ptp_timing(p)
+            run = run_closed_loop(timing.t_start + timing.T_move + timing.T_dwell, p)
+            out[f"{'friction' if fr else 'no friction'}, {'TVFB' if tvfb else 'no TVFB'}"] = \
+                residual_vibration(run, timing)["settle_s_1"]
+    return out
+
+
 def summary_markdown(s: Mapping[str, Any]) -> str:
     """The figures of merit as Markdown tables."""
     lines = ["# The paper's experiments: figures of merit", ""]
@@ -402,7 +423,7 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
                       "tip error during moves max / RMS (mm) |", "|---|---|---|---|"])
         for k, m in runs.items():
             lines.append(f"| {k} | {m['rms_um_1']:.1f} / {m['rms_um_2']:.1f} | "
-                         f"{m['settle_s_1']:.3f} / {m['settle_s_2']:.3f} | "
+                         f"{_settle(m['settle_s_1'])} / {_settle(m['settle_s_2'])} | "
                          f"{m['max_mm']:.2f} / {m['rms_mm']:.2f} |")
         on, off = runs["FF + TVFB"], runs["FF only"]
         lines.extend(["", f"TVFB: {db(on['rms_um_1'], off['rms_um_1']):+.1f} dB (move 1), "
@@ -416,6 +437,12 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
     ptp_table("PTP, static deflection compensation", s["ptp_deflection"])
     ptp_table("PTP, TVFB gains tuned on the linearised loop", s["ptp_tuned"])
     ptp_table("PTP, tuned gains, Coulomb friction zero", s["ptp_tuned_no_friction"])
+    lines.extend(["## Settling to ±10 µm after the first move (2 s dwell, FF on)", "",
+                  "| TVFB gains | " + " | ".join(s["settling"]["Table 2"]) + " |",
+                  "|---|" + "---|" * len(s["settling"]["Table 2"])])
+    for gains, row in s["settling"].items():
+        lines.append(f"| {gains} | " + " | ".join(_settle(v) for v in row.values()) + " |")
+    lines.append("")
     lin = s["linear"]
     lines.extend(["## Linearised closed loop at [0, 90, 0, 0, 0, 0]°", "",
                   f"Dominant link mode: {lin['f_without']:.2f} Hz, ζ = {lin['zeta_without']:.3f} "
