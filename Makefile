@@ -17,7 +17,7 @@ export PYTHONPATH := $(CURDIR)/python
 MODELS ?= $(sort $(notdir $(patsubst %/variables.h,%,$(wildcard fmu_src/*/variables.h))))
 CC ?= cc
 WARN := -Wall -Wextra -Wpedantic -Werror
-CFLAGS_FMU := -std=c99 -O2 -fno-math-errno $(WARN) -fPIC -fvisibility=hidden
+CFLAGS_FMU := -std=c99 -O3 -fno-math-errno $(WARN) -fPIC -fvisibility=hidden
 # FMI 2.0 headers come from the installed fmpy package, never from a copy in this repository.
 FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
 
