@@ -20,9 +20,9 @@
 #include <string.h>
 
 #include "fmu_framework.h"
-#include "nominal_parameters.h"
 #include "elastic_joint.h"
 #include "model_checks.h"
+#include "model_parameters.h"
 #include "robot_model.h"
 #include "variables.h"
 
@@ -54,31 +54,20 @@ typedef struct Model {
 
 /* ---------------------------------------------------------------- defaults */
 
-/** Address of the variable holding base parameter i (0…35, robot-model order = VR order). */
-static double *base_param(Model *m, int i)
+/** The model's joint-parameter variables, for the shared model-parameter helpers. */
+static TV800JointVars joint_vars(Model *m)
 {
-    int k;
-    const FMUVariable *var = fmu_find_variable(&MODEL_INFO, (unsigned)VR_ZZR1 + (unsigned)i, &k);
-    return (double *)((char *)m + var->offset);
+    TV800JointVars j = {m->v.m_M, m->v.k_G, m->v.d_M, m->v.d_L, m->v.d_G, m->v.f_M, m->v.n_G, m->v.e};
+    return j;
 }
 
 /** Sets every variable to its default: the nominal TV800 at the PTP start posture. */
 static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
-    static const double pi[RM_NPI] = NOMINAL_PI;
-    static const double mM[NJ] = NOMINAL_M_M, kG[NJ] = NOMINAL_K_G, dM[NJ] = NOMINAL_D_M, dL[NJ] = NOMINAL_D_L,
-                        dG[NJ] = NOMINAL_D_G, fM[NJ] = NOMINAL_F_M, nG[NJ] = NOMINAL_N_G, e[NJ] = NOMINAL_E;
+    const TV800JointVars j = joint_vars(m);
     int i;
-    for (i = 0; i < RM_NPI; i++) *base_param(m, i) = pi[i];
-    memcpy(m->v.m_M, mM, sizeof mM);
-    memcpy(m->v.k_G, kG, sizeof kG);
-    memcpy(m->v.d_M, dM, sizeof dM);
-    memcpy(m->v.d_L, dL, sizeof dL);
-    memcpy(m->v.d_G, dG, sizeof dG);
-    memcpy(m->v.f_M, fM, sizeof fM);
-    memcpy(m->v.n_G, nG, sizeof nG);
-    memcpy(m->v.e, e, sizeof e);
+    tv800_set_nominal(&MODEL_INFO, m, VR_ZZR1, &j);
     for (i = 0; i < NJ; i++) m->v.q0[i] = 0.0;
     m->v.q0[1] = PI / 2; /* PTP start posture q_A = [0, 90, 0, 0, 0, 0] deg */
     m->v.tcp[0] = 0.0;
@@ -98,16 +87,8 @@ static void model_set_defaults(void *mem)
 static void gather_parameters(Model *m)
 {
     EJParams *p = &m->s.p;
-    int i;
-    for (i = 0; i < RM_NPI; i++) p->pi[i] = *base_param(m, i);
-    memcpy(p->m_M, m->v.m_M, sizeof p->m_M);
-    memcpy(p->k_G, m->v.k_G, sizeof p->k_G);
-    memcpy(p->d_M, m->v.d_M, sizeof p->d_M);
-    memcpy(p->d_L, m->v.d_L, sizeof p->d_L);
-    memcpy(p->d_G, m->v.d_G, sizeof p->d_G);
-    memcpy(p->f_M, m->v.f_M, sizeof p->f_M);
-    memcpy(p->n_G, m->v.n_G, sizeof p->n_G);
-    memcpy(p->e, m->v.e, sizeof p->e);
+    const TV800JointVars j = joint_vars(m);
+    tv800_gather(&MODEL_INFO, m, VR_ZZR1, &j, p);
     p->gravity = m->v.gravity;
     p->friction_model = m->v.friction_model;
     p->omega_c = m->v.omega_c;

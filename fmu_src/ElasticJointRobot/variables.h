@@ -7,10 +7,8 @@
 #ifndef ELASTIC_JOINT_ROBOT_VARIABLES_H
 #define ELASTIC_JOINT_ROBOT_VARIABLES_H
 
-/** Base inertial parameter row (fixed parameter, kg m^2 for second moments). */
-#define EJR_I2(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, what)
-/** Base first-moment parameter row (kg m). */
-#define EJR_I1(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, what)
+#include "model_parameters.h"
+
 
 #define ELASTIC_JOINT_ROBOT_VARIABLES(S, A)                                                              \
     /* ---- inputs */                                                                                     \
@@ -39,35 +37,8 @@
       "virtual-motor tip position: forward kinematics of n_G theta_M")                                    \
     A(Boolean, motor_stuck, 6, output, discrete, calculated, "", 0, 1,                                    \
       "true while the motor is held at rest by Coulomb friction (stick) or its brake")                    \
-    /* ---- base inertial parameters of M_L, c_L, g_L (eq. 2; SYMORO base parameters, Table 3) */        \
-    EJR_I2(S, ZZR1, "base parameter ZZR1 of link 1 (link side, motor inertia excluded)")                  \
-    EJR_I2(S, XXR2, "base parameter XXR2") EJR_I2(S, ZZR2, "base parameter ZZR2 (link side)")             \
-    EJR_I1(S, MX2, "base parameter MX2") EJR_I1(S, MYR2, "base parameter MYR2")                           \
-    EJR_I2(S, XXR3, "base parameter XXR3") EJR_I2(S, ZZR3, "base parameter ZZR3")                         \
-    EJR_I1(S, MXR3, "base parameter MXR3") EJR_I1(S, MYR3, "base parameter MYR3")                         \
-    EJR_I2(S, XXR4, "base parameter XXR4") EJR_I2(S, ZZR4, "base parameter ZZR4")                         \
-    EJR_I1(S, MX4, "base parameter MX4") EJR_I1(S, MYR4, "base parameter MYR4")                           \
-    EJR_I2(S, XXR5, "base parameter XXR5") EJR_I2(S, ZZR5, "base parameter ZZR5")                         \
-    EJR_I1(S, MX5, "base parameter MX5") EJR_I1(S, MYR5, "base parameter MYR5")                           \
-    EJR_I2(S, XXR6, "base parameter XXR6") EJR_I2(S, ZZ6, "base parameter ZZ6")                           \
-    EJR_I1(S, MX6, "base parameter MX6") EJR_I1(S, MY6, "base parameter MY6")                             \
-    EJR_I2(S, XYR2, "base product of inertia XYR2 (0 in the paper)")                                     \
-    EJR_I2(S, XZR2, "base product of inertia XZR2") EJR_I2(S, YZR2, "base product of inertia YZR2")       \
-    EJR_I2(S, XYR3, "base product of inertia XYR3") EJR_I2(S, XZR3, "base product of inertia XZR3")       \
-    EJR_I2(S, YZR3, "base product of inertia YZR3") EJR_I2(S, XYR4, "base product of inertia XYR4")       \
-    EJR_I2(S, XZR4, "base product of inertia XZR4") EJR_I2(S, YZR4, "base product of inertia YZR4")       \
-    EJR_I2(S, XYR5, "base product of inertia XYR5") EJR_I2(S, XZR5, "base product of inertia XZR5")       \
-    EJR_I2(S, YZR5, "base product of inertia YZR5") EJR_I2(S, XY6, "base product of inertia XY6")         \
-    EJR_I2(S, XZ6, "base product of inertia XZ6") EJR_I2(S, YZ6, "base product of inertia YZ6")           \
-    /* ---- joint parameters (eq. 1-2, Table 2/3) */                                                      \
-    A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 0, FMU_INF, "motor inertia m_M (> 0)")              \
-    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 0, FMU_INF, "gear stiffness k_G (> 0)")           \
-    A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "motor viscous friction d_M")       \
-    A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "link viscous friction d_L")        \
-    A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "gear damping d_G")                 \
-    A(Real, f_M, 6, parameter, fixed, exact, "N.m", 0, FMU_INF, "motor Coulomb friction f_M")             \
-    A(Real, n_G, 6, parameter, fixed, exact, "", 0, 1, "gear ratio n_G = link angle / motor angle (0 < n_G <= 1)") \
-    A(Real, e, 6, parameter, fixed, exact, "N.m/V", 0, FMU_INF, "torque/input coefficient e (> 0)")       \
+    /* ---- model parameters: base inertial parameters of M_L, c_L, g_L (Table names) and joints */ \
+    TV800_MODEL_PARAMETERS(S, A, "") \
     A(Real, q0, 6, parameter, fixed, exact, "rad", -FMU_INF, FMU_INF,                                      \
       "initial joint position as the motors see it: theta_M(0) = q0 / n_G (links start sagged at rest)")  \
     A(Real, tcp, 3, parameter, fixed, exact, "m", -FMU_INF, FMU_INF,                                       \

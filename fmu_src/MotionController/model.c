@@ -37,9 +37,9 @@
 
 #include "elastic_joint.h"
 #include "model_checks.h"
+#include "model_parameters.h"
 #include "fmu_framework.h"
 #include "linalg.h"
-#include "nominal_parameters.h"
 #include "robot_model.h"
 #include "variables.h"
 
@@ -84,28 +84,26 @@ typedef struct Model {
 
 /* ---------------------------------------------------------------- defaults */
 
-/** Address of the variable holding base parameter i (0…35, robot-model order = VR order). */
-static double *base_param(Model *m, int i)
+/** The model's joint-parameter variables, for the shared model-parameter helpers. */
+static TV800JointVars joint_vars(Model *m)
 {
-    int k;
-    const FMUVariable *var = fmu_find_variable(&MODEL_INFO, (unsigned)VR_ZZR1 + (unsigned)i, &k);
-    return (double *)((char *)m + var->offset);
+    TV800JointVars j = {m->v.m_M, m->v.k_G, m->v.d_M, m->v.d_L, m->v.d_G, m->v.f_M, m->v.n_G, m->v.e};
+    return j;
 }
 
 /** Sets every variable to its default: Table 2 gains, nominal model, at rest at the PTP start q_A. */
 static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
-    static const double pi[RM_NPI] = NOMINAL_PI;
-    static const double mM[NJ] = NOMINAL_M_M, kG[NJ] = NOMINAL_K_G, dM[NJ] = NOMINAL_D_M, dL[NJ] = NOMINAL_D_L,
-                        dG[NJ] = NOMINAL_D_G, fM[NJ] = NOMINAL_F_M, nG[NJ] = NOMINAL_N_G, e[NJ] = NOMINAL_E;
+    const TV800JointVars j = joint_vars(m);
     static const double kPV[NJ] = {0.36, 0.36, 0.1, 0.1, 0.05, 0.02}; /* Table 2 (V s/rad) */
     static const double kTV[NJ] = {0.135, 0.18, 0.0, 0.0, 0.0, 0.0};  /* Table 2 (V s/rad) */
     int i;
+    tv800_set_nominal(&MODEL_INFO, m, VR_ZZR1, &j);
     for (i = 0; i < NJ; i++) { /* inputs: the PTP start posture q_A = [0, 90, 0, 0, 0, 0] deg at rest */
         m->v.q_ref[i] = i == 1 ? PI / 2 : 0.0;
         m->v.qd_ref[i] = m->v.qdd_ref[i] = m->v.qddd_ref[i] = m->v.qdddd_ref[i] = 0.0;
-        m->v.theta_M[i] = m->v.q_ref[i] / nG[i];
+        m->v.theta_M[i] = m->v.q_ref[i] / m->v.n_G[i];
         m->v.omega_M[i] = 0.0;
     }
     m->v.Ts = 0.00025;
@@ -132,15 +130,6 @@ static void model_set_defaults(void *mem)
     m->v.omega_M_max = 1.0e4;
     m->v.omega_L_max = 100.0;
     m->v.check_workspace = 1;
-    for (i = 0; i < RM_NPI; i++) *base_param(m, i) = pi[i];
-    memcpy(m->v.m_M, mM, sizeof mM);
-    memcpy(m->v.k_G, kG, sizeof kG);
-    memcpy(m->v.d_M, dM, sizeof dM);
-    memcpy(m->v.d_L, dL, sizeof dL);
-    memcpy(m->v.d_G, dG, sizeof dG);
-    memcpy(m->v.f_M, fM, sizeof fM);
-    memcpy(m->v.n_G, nG, sizeof nG);
-    memcpy(m->v.e, e, sizeof e);
     m->v.gravity = 9.81;
 }
 
@@ -150,16 +139,9 @@ static void model_set_defaults(void *mem)
 static void gather_parameters(Model *m)
 {
     EJParams *p = &m->s.pm;
+    const TV800JointVars j = joint_vars(m);
     int i;
-    for (i = 0; i < RM_NPI; i++) p->pi[i] = *base_param(m, i);
-    memcpy(p->m_M, m->v.m_M, sizeof p->m_M);
-    memcpy(p->k_G, m->v.k_G, sizeof p->k_G);
-    memcpy(p->d_M, m->v.d_M, sizeof p->d_M);
-    memcpy(p->d_L, m->v.d_L, sizeof p->d_L);
-    memcpy(p->d_G, m->v.d_G, sizeof p->d_G);
-    memcpy(p->f_M, m->v.f_M, sizeof p->f_M);
-    memcpy(p->n_G, m->v.n_G, sizeof p->n_G);
-    memcpy(p->e, m->v.e, sizeof p->e);
+    tv800_gather(&MODEL_INFO, m, VR_ZZR1, &j, p);
     p->gravity = m->v.gravity;
     p->friction_model = 1;
     p->omega_c = m->v.observer_omega_c;

@@ -11,10 +11,8 @@
 #ifndef MOTION_CONTROLLER_VARIABLES_H
 #define MOTION_CONTROLLER_VARIABLES_H
 
-/** Base inertial parameter row (fixed parameter, kg m^2 for second moments). */
-#define MC_I2(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, what)
-/** Base first-moment parameter row (kg m). */
-#define MC_I1(S, name, what) S(Real, name, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, what)
+#include "model_parameters.h"
+
 /** Link-side output of the controller (outputs are held over [t, t + Ts) after the sample at t). */
 #define MC_OUT(A, name, unit, what) A(Real, name, 6, output, continuous, calculated, unit, -FMU_INF, FMU_INF, what)
 
@@ -98,36 +96,8 @@
       "observer link speed beyond which the observer is declared diverged (error; rad/s)")                \
     S(Boolean, check_workspace, parameter, fixed, exact, "", 0, 1,                                         \
       "at initialisation, refuse link parameters whose M_L is not positive definite on a posture grid")   \
-    /* ---- the controller's model: base inertial parameters of M_L, c_L, g_L (plant names) */           \
-    MC_I2(S, ZZR1, "model base parameter ZZR1 of link 1 (link side, motor inertia excluded)")             \
-    MC_I2(S, XXR2, "model base parameter XXR2") MC_I2(S, ZZR2, "model base parameter ZZR2 (link side)")    \
-    MC_I1(S, MX2, "model base parameter MX2") MC_I1(S, MYR2, "model base parameter MYR2")                  \
-    MC_I2(S, XXR3, "model base parameter XXR3") MC_I2(S, ZZR3, "model base parameter ZZR3")                \
-    MC_I1(S, MXR3, "model base parameter MXR3") MC_I1(S, MYR3, "model base parameter MYR3")                \
-    MC_I2(S, XXR4, "model base parameter XXR4") MC_I2(S, ZZR4, "model base parameter ZZR4")                \
-    MC_I1(S, MX4, "model base parameter MX4") MC_I1(S, MYR4, "model base parameter MYR4")                  \
-    MC_I2(S, XXR5, "model base parameter XXR5") MC_I2(S, ZZR5, "model base parameter ZZR5")                \
-    MC_I1(S, MX5, "model base parameter MX5") MC_I1(S, MYR5, "model base parameter MYR5")                  \
-    MC_I2(S, XXR6, "model base parameter XXR6") MC_I2(S, ZZ6, "model base parameter ZZ6")                  \
-    MC_I1(S, MX6, "model base parameter MX6") MC_I1(S, MY6, "model base parameter MY6")                    \
-    MC_I2(S, XYR2, "model base product of inertia XYR2 (0 in the paper)")                                 \
-    MC_I2(S, XZR2, "model base product of inertia XZR2") MC_I2(S, YZR2, "model base product of inertia YZR2") \
-    MC_I2(S, XYR3, "model base product of inertia XYR3") MC_I2(S, XZR3, "model base product of inertia XZR3") \
-    MC_I2(S, YZR3, "model base product of inertia YZR3") MC_I2(S, XYR4, "model base product of inertia XYR4") \
-    MC_I2(S, XZR4, "model base product of inertia XZR4") MC_I2(S, YZR4, "model base product of inertia YZR4") \
-    MC_I2(S, XYR5, "model base product of inertia XYR5") MC_I2(S, XZR5, "model base product of inertia XZR5") \
-    MC_I2(S, YZR5, "model base product of inertia YZR5") MC_I2(S, XY6, "model base product of inertia XY6")    \
-    MC_I2(S, XZ6, "model base product of inertia XZ6") MC_I2(S, YZ6, "model base product of inertia YZ6")      \
-    /* ---- the controller's model: joint parameters (eqs. 1-5, Tables 2/3) */                            \
-    A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 0, FMU_INF, "model motor inertia m_M (> 0)")         \
-    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 0, FMU_INF, "model gear stiffness k_G (> 0)")      \
-    A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model motor viscous friction d_M")  \
-    A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model link viscous friction d_L")   \
-    A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, "model gear damping d_G")            \
-    A(Real, f_M, 6, parameter, fixed, exact, "N.m", 0, FMU_INF, "model motor Coulomb friction f_M")        \
-    A(Real, n_G, 6, parameter, fixed, exact, "", 0, 1,                                                     \
-      "model gear ratio n_G = link angle / motor angle (0 < n_G <= 1)")                                   \
-    A(Real, e, 6, parameter, fixed, exact, "N.m/V", 0, FMU_INF, "model torque/input coefficient e (> 0)")  \
+    /* ---- the controller's model: base inertial parameters (plant names) and joints */ \
+    TV800_MODEL_PARAMETERS(S, A, "model ") \
     S(Real, gravity, parameter, fixed, exact, "m/s2", 0, 100,                                              \
       "model gravity acceleration (acts along -z0; feedforward, deflection compensation, observer)")
 
