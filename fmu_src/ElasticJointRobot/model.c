@@ -54,18 +54,11 @@ typedef struct Model {
 
 /* ---------------------------------------------------------------- defaults */
 
-/** The model's joint-parameter variables, for the shared model-parameter helpers. */
-static TV800JointVars joint_vars(Model *m)
-{
-    TV800JointVars j = {m->v.m_M, m->v.k_G, m->v.d_M, m->v.d_L, m->v.d_G, m->v.f_M, m->v.n_G, m->v.e};
-    return j;
-}
-
 /** Sets every variable to its default: the nominal TV800 at the PTP start posture. */
 static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
-    const TV800JointVars j = joint_vars(m);
+    const TV800JointVars j = TV800_JOINT_VARS(&m->v);
     int i;
     tv800_set_nominal(&MODEL_INFO, m, VR_ZZR1, &j);
     for (i = 0; i < NJ; i++) m->v.q0[i] = 0.0;
@@ -87,7 +80,7 @@ static void model_set_defaults(void *mem)
 static void gather_parameters(Model *m)
 {
     EJParams *p = &m->s.p;
-    const TV800JointVars j = joint_vars(m);
+    const TV800JointVars j = TV800_JOINT_VARS(&m->v);
     tv800_gather(&MODEL_INFO, m, VR_ZZR1, &j, p);
     p->gravity = m->v.gravity;
     p->friction_model = m->v.friction_model;

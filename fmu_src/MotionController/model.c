@@ -84,18 +84,11 @@ typedef struct Model {
 
 /* ---------------------------------------------------------------- defaults */
 
-/** The model's joint-parameter variables, for the shared model-parameter helpers. */
-static TV800JointVars joint_vars(Model *m)
-{
-    TV800JointVars j = {m->v.m_M, m->v.k_G, m->v.d_M, m->v.d_L, m->v.d_G, m->v.f_M, m->v.n_G, m->v.e};
-    return j;
-}
-
 /** Sets every variable to its default: Table 2 gains, nominal model, at rest at the PTP start q_A. */
 static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
-    const TV800JointVars j = joint_vars(m);
+    const TV800JointVars j = TV800_JOINT_VARS(&m->v);
     static const double kPV[NJ] = {0.36, 0.36, 0.1, 0.1, 0.05, 0.02}; /* Table 2 (V s/rad) */
     static const double kTV[NJ] = {0.135, 0.18, 0.0, 0.0, 0.0, 0.0};  /* Table 2 (V s/rad) */
     int i;
@@ -139,7 +132,7 @@ static void model_set_defaults(void *mem)
 static void gather_parameters(Model *m)
 {
     EJParams *p = &m->s.pm;
-    const TV800JointVars j = joint_vars(m);
+    const TV800JointVars j = TV800_JOINT_VARS(&m->v);
     int i;
     tv800_gather(&MODEL_INFO, m, VR_ZZR1, &j, p);
     p->gravity = m->v.gravity;

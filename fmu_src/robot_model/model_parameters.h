@@ -76,6 +76,9 @@ typedef struct TV800JointVars {
     double *e;   /**< torque/input coefficients (N m/V) */
 } TV800JointVars;
 
+/** The TV800JointVars of a variable struct *v declared with TV800_MODEL_PARAMETERS. */
+#define TV800_JOINT_VARS(v) {(v)->m_M, (v)->k_G, (v)->d_M, (v)->d_L, (v)->d_G, (v)->f_M, (v)->n_G, (v)->e}
+
 /** Address of base parameter i (0 … 35) in model memory mem whose table has ZZR1 at vr_ZZR1. */
 double *tv800_base_param(const ModelInfo *info, void *mem, unsigned vr_ZZR1, int i);
 
