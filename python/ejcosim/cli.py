@@ -108,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="the plant FMU (default: fmus/ElasticJointRobot.fmu)")
     e = sub.add_parser("experiments", help="run the paper's experiments: figures, CSV and summary.md")
     e.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    e.add_argument("--only", action="append", choices=["step", "ptp", "cp"],
+                   help="run only this group (repeatable): step = Figs. 6/7, ptp = Figs. 8-10 and the "
+                        "linearised loop, cp = Figs. 11-15")
     s = sub.add_parser("simulate", help="run the closed loop (trajectory, controller, plant), fmpy master")
     s.add_argument("--stop-time", type=float, default=4.0, help="simulated time (s, default 4)")
     s.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
@@ -123,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "experiments":
         from .experiments import run_all
 
-        run_all(a.out)
+        run_all(a.out, only=tuple(a.only) if a.only else ("step", "ptp", "cp"))
         print((a.out / "summary.md").read_text())
         return 0
     if a.command == "simulate":

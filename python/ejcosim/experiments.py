@@ -314,25 +314,52 @@ def _csv(run: Run, path: Path, prefixes: tuple[str, ...], every: int = 4) -> Pat
     return write_csv(run.result[names][::every], path)
 
 
-def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
-    """Run every experiment of the paper, write its figures (PNG) and data (CSV) into ``out`` and
-    a summary of the figures of merit (``summary.md``); returns the summary values."""
-    from . import plotting
-    from .closed_loop import Gains, track_mode, tune_tvfb, tvfb_gain_margin
-    from .model.paramsets import read_ssv
+#: The experiment groups of :func:`run_all`.
+GROUPS = ("step", "ptp", "cp")
 
+
+def run_all(out: Path, progress: bool = True, only: tuple[str, ...] = GROUPS) -> dict[str, Any]:
+    """Run the paper's experiments (``only``: a subset of :data:`GROUPS`), write their figures
+    (PNG) and data (CSV) into ``out`` and the figures of merit (``summary.md``); returns them."""
+    bad = set(only) - set(GROUPS)
+    if bad:
+        raise ValueError(f"unknown experiment group(s) {sorted(bad)}: choose from {GROUPS}")
     out.mkdir(parents=True, exist_ok=True)
     say = print if progress else (lambda *a, **k: None)
     summary: dict[str, Any] = {}
+
+    if "step" in only:
+        _steps(out, say)
+    if "ptp" in only:
+        _ptp(out, say, summary)
+    if "cp" in only:
+        _cp(out, say, summary)
+    (out / "summary.md").write_text(summary_markdown(summary))
+    say(f"wrote the figures, CSV files and summary.md to {out}")
+    return summary
+
+
+def _steps(out: Path, say: Any) -> None:
+    """Figs. 6 and 7: velocity step and disturbance responses."""
+    from . import plotting
 
     say("velocity step and disturbance (Figs. 6, 7) ...")
     steps = step_runs()
     plotting.fig_step(steps, 2, out / "fig06_velocity_step.png", "Fig. 6a/7: motor-velocity step on joint 2")
     dist = disturbance_runs()
     plotting.fig_step(dist, 2, out / "fig06b_disturbance.png", "Fig. 6b: disturbance torque step on joint 2")
-    for label, run in steps.items():
-        _csv(run, out / f"fig06_velocity_step_{label.replace(' ', '_')}.csv",
-             (f"{EJR}.omega", f"{MC}.omega", f"{MC}.u"))
+    for name, runs in (("fig06_velocity_step", steps), ("fig06b_disturbance", dist)):
+        for label, run in runs.items():
+            _csv(run, out / f"{name}_{label.replace(' ', '_')}.csv",
+                 (f"{EJR}.omega", f"{MC}.omega", f"{MC}.u"))
+
+
+
+def _ptp(out: Path, say: Any, summary: dict[str, Any]) -> None:
+    """Figs. 8-10, the linearised loop and the TVFB tuning."""
+    from . import plotting
+    from .closed_loop import Gains, track_mode, tune_tvfb, tvfb_gain_margin
+    from .model.paramsets import read_ssv
 
     say("PTP reciprocal move (Figs. 8-10) ...")
     ptp = ptp_runs()
@@ -373,6 +400,12 @@ def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
     summary["ptp_tuned_no_friction"] = {k: r.metrics for k, r in ptp_tuned_nf.items()}
     summary["settling"] = {"Table 2": settling_runs(), "tuned": settling_runs(tuned.k_TV.tolist())}
 
+
+
+def _cp(out: Path, say: Any, summary: dict[str, Any]) -> None:
+    """Figs. 11-15: the CP square."""
+    from . import plotting
+
     say("CP square (Figs. 11-15) ...")
     cp = cp_runs()
     plotting.fig_cp_path(cp, out / "fig11_cp_path.png")
@@ -388,9 +421,6 @@ def run_all(out: Path, progress: bool = True) -> dict[str, Any]:
              (f"{TG}.p_ref", f"{TG}.v_ref", f"{EJR}.p_tip", f"{EJR}.v_tip", f"{MC}.u"))
     summary["cp"] = {k: r.metrics for k, r in cp.items()}
     summary["cp_deflection"] = {k: r.metrics for k, r in cp_runs(deflection=True).items()}
-    (out / "summary.md").write_text(summary_markdown(summary))
-    say(f"wrote the figures, CSV files and summary.md to {out}")
-    return summary
 
 
 def _settle(x: float) -> str:
@@ -432,6 +462,15 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
                       f"tip error by {runs['neither']['max_mm'] / on['max_mm']:.1f} (with TVFB) and "
                       f"{runs['TVFB only']['max_mm'] / runs['FF + TVFB']['max_mm']:.1f}.", ""])
 
+    if "ptp" in s:
+        _ptp_summary(s, lines, ptp_table)
+    if "cp" in s:
+        _cp_summary(s, lines)
+    return "\n".join(lines)
+
+
+def _ptp_summary(s: Mapping[str, Any], lines: list[str], ptp_table: Any) -> None:
+    """The PTP, linearisation and observer parts of the summary."""
     ptp_table("PTP, Table 2 gains", s["ptp"])
     ptp_table("PTP, Table 2 gains, Coulomb friction zero", s["ptp_no_friction"])
     ptp_table("PTP, static deflection compensation", s["ptp_deflection"])
@@ -458,6 +497,10 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
                   "during the "
                   f"moves; {ob['dwell_rms']:.2e} rad/s RMS in the dwells.", "",
                   f"Feedforward share: RMS(u − τ_FF2) / RMS(u) = {s['ff_share']:.3f} during the moves.", ""])
+
+
+def _cp_summary(s: Mapping[str, Any], lines: list[str]) -> None:
+    """The CP part of the summary."""
     for key, title in (("cp", "CP square"), ("cp_deflection", "CP square, static deflection compensation")):
         lines.extend([f"## {title}", "", "| case | distance to the path max / RMS (mm) | "
                       "distance to the reference point max / RMS (mm) | residual at P1 RMS (µm) |",
@@ -466,5 +509,3 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
             lines.append(f"| {k} | {m['max_mm']:.2f} / {m['rms_mm']:.2f} | {m['point_max_mm']:.2f} / "
                          f"{m['point_rms_mm']:.2f} | {m['residual_rms_um']:.1f} |")
         lines.append("")
-    lines.append("")
-    return "\n".join(lines)
