@@ -171,3 +171,31 @@ def test_linearised_loop_tvfb_damping_and_margin() -> None:
           f"with TVFB ({m1.zeta / m0.zeta:.2f}x); TVFB gain margin {gm:.2f}")
     assert m1.zeta >= 1.8 * m0.zeta
     assert 1.0 < gm < 10.0
+
+
+def test_linearisation_predicts_the_fmus_response() -> None:
+    """Two independent routes agree: the linearised sampled loop (closed_loop.py, the package's
+    model) and the three FMUs under the master, on a small motor-reference ramp of joint 2
+    (feedforward off so the servo alone sees it, Coulomb friction off so the loop is smooth)."""
+    from ejcosim.closed_loop import XP, closed_loop_matrices
+
+    plant = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+    q = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
+    p = ex.switches(tvfb=True, ff=False, friction=False)
+    p[ex.TG] = {"mode": 3, "step_joint": 2, "step_velocity": 0.5, "step_time": 0.01, "step_duration": 0.1}
+    n = 1600
+    r = default_system().run(n * H, p, ["ElasticJointRobot.theta_M", "MotionController.theta_MR"])
+    th_m = ex.column(r, "ElasticJointRobot.theta_M")
+    th_mr = ex.column(r, "MotionController.theta_MR")  # row k+1: the reference of the sample at t_k
+    a, b = closed_loop_matrices(plant, plant, q, Gains())
+    z = np.zeros(a.shape[0])
+    lin = np.zeros((n + 1, 6))
+    for k in range(n):
+        z = a @ z + b @ (th_mr[k + 1] - th_mr[0])
+        lin[k + 1] = z[XP][0:6]
+    fmu = th_m - th_m[0]
+    err = np.max(np.abs(fmu[:, 1] - lin[:, 1]))
+    span = np.max(np.abs(fmu[:, 1]))
+    print(f"\nlinearised loop vs FMUs, joint-2 motor angle: max difference {err:.2e} rad of {span:.3f} rad")
+    assert span > 0.04
+    assert err <= 1e-3 * span

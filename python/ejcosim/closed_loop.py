@@ -107,6 +107,13 @@ NZ = 68
 def closed_loop_matrix(plant: PlantParameters, observer: PlantParameters, q: np.ndarray,
                        g: Gains) -> np.ndarray:
     """The one-sample map z+ = A_cl z (NZ × NZ) of the sampled closed loop at posture q."""
+    return closed_loop_matrices(plant, observer, q, g)[0]
+
+
+def closed_loop_matrices(plant: PlantParameters, observer: PlantParameters, q: np.ndarray,
+                         g: Gains) -> tuple[np.ndarray, np.ndarray]:
+    """(A_cl, B_r): z+ = A_cl z + B_r δθ_MR, with δθ_MR (6, rad) the deviation of the motor-angle
+    reference used in the sample (feedforward off: the servo (6) alone sees the reference)."""
     ap, bp = linear_plant(plant, q)
     ao, bo = linear_plant(observer, q)
     phi_p, gam_p = _zoh(ap, bp, g.Ts)
@@ -114,11 +121,11 @@ def closed_loop_matrix(plant: PlantParameters, observer: PlantParameters, q: np.
     n = observer.array("n_G")
     a5 = np.exp(-2 * np.pi * g.lpf5_fc * g.Ts) if g.lpf5_fc > 0 else 0.0
 
-    def step(z: np.ndarray) -> np.ndarray:
+    def step(z: np.ndarray, r: np.ndarray) -> np.ndarray:
         xp, prev, iv, xo, io = z[XP], z[PREV], z[IV], z[XO], z[IO]
         th_m = xp[0:6]
         w = (th_m - prev) / g.Ts
-        v_mr = -g.k_PP * th_m  # deviation of k_PP (th_MR - th_M), constant reference
+        v_mr = g.k_PP * (r - th_m)  # deviation of k_PP (th_MR - th_M)
         iv_new = iv + g.Ts * (v_mr - w)
         us = g.k_PV * (g.k_FV * v_mr + iv_new / g.t_IV - w)
         tv = -g.k_TV * (xo[18:24] / n - xo[6:12]) if g.tvfb else np.zeros(NJ)
@@ -145,7 +152,10 @@ def closed_loop_matrix(plant: PlantParameters, observer: PlantParameters, q: np.
         out[L5], out[L5O] = l5, l5o
         return out
 
-    return np.column_stack([step(e) for e in np.eye(NZ)])
+    zero_r, zero_z = np.zeros(NJ), np.zeros(NZ)
+    a = np.column_stack([step(e, zero_r) for e in np.eye(NZ)])
+    b = np.column_stack([step(zero_z, e) for e in np.eye(NJ)])
+    return a, b
 
 
 @dataclass
