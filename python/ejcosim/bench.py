@@ -106,6 +106,42 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
         return (t_step - t_call * (2 if outputs else 1)) * 1e6
 
 
+def instructions_per_step(model: str) -> float | None:
+    """Machine instructions per 0.25 ms step of an FMU (valgrind callgrind: deterministic, unlike
+    wall time on a shared machine), from tests/c/bench_step.c linked with the FMU's sources and
+    the Makefile's flags; None if gcc or valgrind is missing."""
+    import re
+    import shutil
+    import subprocess
+    import tempfile
+
+    import fmpy
+
+    if not (shutil.which("gcc") and shutil.which("valgrind")):
+        return None
+    src = ROOT / "fmu_src"
+    files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
+             *sorted((src / model).glob("*.c"))]
+    files = [f for f in files if f.name != "gen_model_description.c"]
+    flags = re.search(r"^CFLAGS_FMU := (.*)$", (ROOT / "Makefile").read_text(), re.M)
+    cflags = [f for f in (flags.group(1).split() if flags else ["-O2"]) if not f.startswith(("$", "-W"))]
+    with tempfile.TemporaryDirectory() as d:
+        exe = Path(d) / "bench_step"
+        inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}",
+               f"-I{src / 'robot_model'}", f"-I{src / model}", f"-I{ROOT / 'build' / model}"]
+        opts = [f for f in cflags if f not in ("-fPIC", "-fvisibility=hidden")]
+        subprocess.run(["gcc", *opts, *inc, "-o", str(exe), str(ROOT / "tests" / "c" / "bench_step.c"),
+                        *map(str, files), "-lm"], check=True)
+        counts = []
+        for n in (2000, 4000):
+            out = Path(d) / f"cg.{n}"
+            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n)],
+                           check=True, capture_output=True)
+            total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+            counts.append(int(total.group(1)) if total else 0)
+    return (counts[1] - counts[0]) / 2000
+
+
 def closed_loop_run(stop: float = 10.0) -> dict[str, float]:
     """Best of 3 of the closed-loop PTP run (default parameters) under the fmpy master."""
     from .master import default_system
@@ -158,6 +194,10 @@ def main() -> int:
     cp = _step_cost(fmus / "TrajectoryGenerator.fmu", {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
           f"outputs included")
+    for model in ("ElasticJointRobot", "MotionController", "TrajectoryGenerator"):
+        ins = instructions_per_step(model)
+        if ins is not None:
+            print(f"{model}: {ins:,.0f} instructions per step (callgrind, step + set inputs + get outputs)")
     cl = closed_loop_run()
     wall = cl["loop_s"] + cl["setup_s"]
     fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]
