@@ -244,19 +244,22 @@ def cp_window(run: Run) -> tuple[float, float]:
 
 
 def cp_metrics(run: Run) -> dict[str, float]:
-    """CP: distance of the tip to the reference path during the motion (max, RMS in mm), distance
-    to the reference point (the lag included: ``point_max_mm``, ``point_rms_mm``), and the residual
-    vibration at P1 after it (RMS of z minus its final value, µm)."""
+    """CP: distance of the tip to the reference path during the motion (max, RMS in mm), the same in
+    the X0-Y0 plane (``xy_*``: corner cutting, without the vertical sag), distance to the reference
+    point (the lag included: ``point_*``), and the residual vibration at P1 after it (RMS of z
+    minus its final value, µm)."""
     t = run.result["time"]
     t0, t1 = cp_window(run)
     sel = (t >= t0) & (t <= t1)
     ref = column(run.result, f"{TG}.p_ref")
     p = column(run.result, f"{EJR}.p_tip")
     dist = path_distance(p[sel], ref[sel][::4])
+    dist_xy = path_distance(p[sel][:, :2], ref[sel][::4][:, :2])
     point = np.linalg.norm(p[sel] - ref[sel], axis=1)
     z = p[t > t1, 2]
     final = z[-200:].mean()
     return {"max_mm": float(dist.max() * 1e3), "rms_mm": float(np.sqrt(np.mean(dist**2)) * 1e3),
+            "xy_max_mm": float(dist_xy.max() * 1e3), "xy_rms_mm": float(np.sqrt(np.mean(dist_xy**2)) * 1e3),
             "point_max_mm": float(point.max() * 1e3), "point_rms_mm": float(np.sqrt(np.mean(point**2)) * 1e3),
             "residual_rms_um": float(np.sqrt(np.mean((z - final) ** 2)) * 1e6)}
 
@@ -413,7 +416,7 @@ def _cp(out: Path, say: Any, summary: dict[str, Any]) -> None:
     p4 = column(cp["FF + TVFB"].result, f"{TG}.p_ref")
     corner = p4[np.argmax(p4[:, 1] - p4[:, 0])]  # P4: largest y, smallest x
     pair = {k: cp[k] for k in ("FF + TVFB", "FF only")}
-    plotting.fig_cp_corner(pair, corner, out / "fig13_cp_corner_P4.png")
+    plotting.fig_cp_corner({**pair, "no FF": cp["TVFB only"]}, corner, out / "fig13_cp_corner_P4.png")
     plotting.fig_cp_vertical(pair, out / "fig14_15_cp_vertical.png",
                              t_end=cp_window(cp["FF + TVFB"])[1])
     for label, run in cp.items():
@@ -503,9 +506,10 @@ def _cp_summary(s: Mapping[str, Any], lines: list[str]) -> None:
     """The CP part of the summary."""
     for key, title in (("cp", "CP square"), ("cp_deflection", "CP square, static deflection compensation")):
         lines.extend([f"## {title}", "", "| case | distance to the path max / RMS (mm) | "
-                      "distance to the reference point max / RMS (mm) | residual at P1 RMS (µm) |",
-                      "|---|---|---|---|"])
+                      "in the X0-Y0 plane (mm) | distance to the reference point max / RMS (mm) | "
+                      "residual at P1 RMS (µm) |", "|---|---|---|---|---|"])
         for k, m in s[key].items():
-            lines.append(f"| {k} | {m['max_mm']:.2f} / {m['rms_mm']:.2f} | {m['point_max_mm']:.2f} / "
-                         f"{m['point_rms_mm']:.2f} | {m['residual_rms_um']:.1f} |")
+            lines.append(f"| {k} | {m['max_mm']:.2f} / {m['rms_mm']:.2f} | {m['xy_max_mm']:.2f} / "
+                         f"{m['xy_rms_mm']:.2f} | {m['point_max_mm']:.2f} / {m['point_rms_mm']:.2f} | "
+                         f"{m['residual_rms_um']:.1f} |")
         lines.append("")

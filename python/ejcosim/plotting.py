@@ -106,8 +106,8 @@ def fig_cp_velocity(run: Run, path: Path) -> Path:
     return _save(fig, path)
 
 
-def fig_cp_corner(runs: Mapping[str, Run], corner: np.ndarray, path: Path, half: float = 0.02) -> Path:
-    """Fig. 13: tip path around a corner (±half m), with and without TVFB."""
+def fig_cp_corner(runs: Mapping[str, Run], corner: np.ndarray, path: Path, half: float = 0.004) -> Path:
+    """Fig. 13: tip path in the X0-Y0 plane around a corner (±half m)."""
     fig, ax = plt.subplots(figsize=(6, 6))
     ref = column(next(iter(runs.values())).result, f"{TG}.p_ref")
     sel = np.all(np.abs(ref[:, :2] - corner[:2]) < half, axis=1)
