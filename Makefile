@@ -3,6 +3,7 @@
 #   make            set up .venv, build the FMUs, run the main job (figures under out/)
 #   make test       the test suite (what CI runs)
 #   make fmus       build fmus/*.fmu          make bench   benchmarks (prints figures)
+#   make ssp        pack ssp/PTP.ssp, ssp/CP.ssp (FMUs inside), checked against the SSP 1.0 schema
 #   make generate   regenerate the robot model C code and the nominal parameter header
 #   make lint       ruff                      make clean   remove build products
 
@@ -17,7 +18,17 @@ export PYTHONPATH := $(CURDIR)/python
 MODELS ?= $(sort $(notdir $(patsubst %/variables.h,%,$(wildcard fmu_src/*/variables.h))))
 CC ?= cc
 WARN := -Wall -Wextra -Wpedantic -Werror
-CFLAGS_FMU := -std=c99 -O3 -fno-math-errno $(WARN) -fPIC -fvisibility=hidden
+# Code-generation flags: part of the model. A partner who rebuilds an FMU from its sources/ with
+# these flags gets bit-identical results (each .fmu says so in documentation/build.txt).
+CFLAGS_CODE := -std=c99 -O3 -fno-math-errno
+CFLAGS_FMU := $(CFLAGS_CODE) $(WARN) -fPIC -fvisibility=hidden
+# Windows 64-bit binaries (binaries/win64/<id>.dll in the same .fmu), cross-compiled with mingw-w64
+# (Debian: gcc-mingw-w64-x86-64) when it is installed. __USE_MINGW_ANSI_STDIO: C99 printf (%zu);
+# -Wno-format: GCC checks format(printf) attributes against msvcrt's printf on this target.
+WIN64_CC ?= x86_64-w64-mingw32-gcc
+WIN64_FOUND := $(shell command -v $(WIN64_CC) 2>/dev/null)
+CFLAGS_WIN64_CODE := $(CFLAGS_CODE) -D__USE_MINGW_ANSI_STDIO=1
+CFLAGS_WIN64 := $(CFLAGS_WIN64_CODE) $(WARN) -Wno-format
 # FMI 2.0 headers come from the installed fmpy package, never from a copy in this repository.
 FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
 
@@ -27,7 +38,7 @@ ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamic
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h)
 INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model
 
-.PHONY: all setup fmus test test-fast bench generate lint clean main
+.PHONY: all setup fmus ssp test test-fast bench generate lint clean main
 all: main
 
 setup: $(STAMP)
@@ -60,9 +71,16 @@ build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu
 	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -o $$@ $$($(1)_ALLSRC) \
 	  -Wl,--version-script=fmu_src/common/exports.map -lm
 
-fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so
+build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml
+	@mkdir -p $$(@D)
+	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -static-libgcc -s -o $$@ \
+	  $$($(1)_ALLSRC) -lm
+
+fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so $(if $(WIN64_FOUND),build/$(1)/fmu/binaries/win64/$(1).dll)
 	rm -rf build/$(1)/fmu/sources && mkdir -p build/$(1)/fmu/sources fmus
 	cp $$($(1)_ALLSRC) $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) build/$(1)/guid.h build/$(1)/fmu/sources/
+	$(if $(WIN64_FOUND),,rm -rf build/$(1)/fmu/binaries/win64; echo "note: $(WIN64_CC) not found, $(1).fmu has no binaries/win64 (apt-get install gcc-mingw-w64-x86-64)")
+	$(PY) -m ejcosim.ssp.fmu_sources note build/$(1)/fmu --cflags "$(CFLAGS_CODE)" --win64-cflags "$(CFLAGS_WIN64_CODE)"
 	$(PY) -m ejcosim.fmu_pack build/$(1)/fmu $$@
 endef
 $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
@@ -74,8 +92,14 @@ main: fmus
 test: fmus lint
 	$(PY) -m pytest -q tests
 
-bench: fmus
+bench: fmus ssp
 	$(PY) -m ejcosim.bench
+	$(PY) -m ejcosim.ssp.bench
+
+# one .ssp per experiment from ssp/*.ssd and ssp/parameters/*.ssv, schema- and FMU-checked
+# (regenerate the sources from the FMUs with: python -m ejcosim.ssp.build generate)
+ssp: fmus
+	$(PY) -m ejcosim.ssp.build pack --out ssp
 
 generate: $(STAMP)
 	$(PY) -m ejcosim.model.codegen
@@ -85,4 +109,4 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check python tests
 
 clean:
-	rm -rf build fmus out
+	rm -rf build fmus out ssp/*.ssp

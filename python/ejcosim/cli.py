@@ -88,7 +88,8 @@ def simulate_command(a: argparse.Namespace) -> int:
         params.setdefault(comp, {})[var] = value
     outputs = a.output or ["ElasticJointRobot.p_tip", "ElasticJointRobot.theta_M", "MotionController.u"]
     try:
-        result = default_system(a.fmu_dir, a.algorithm).run(a.stop_time, params, outputs,
+        stop = a.stop_time if a.stop_time is not None else 4.0
+        result = default_system(a.fmu_dir, a.algorithm).run(stop, params, outputs,
                                                             progress=a.progress)
     except MasterError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -100,6 +101,8 @@ def simulate_command(a: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the command."""
+    from .ssp import cli as ssp_cli
+
     p = argparse.ArgumentParser(prog="python -m ejcosim", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("plant-report", help="plant resonances at the identification posture vs the paper")
@@ -112,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="run only this group (repeatable): step = Figs. 6/7, ptp = Figs. 8-10 and the "
                         "linearised loop, cp = Figs. 11-15")
     s = sub.add_parser("simulate", help="run the closed loop (trajectory, controller, plant), fmpy master")
-    s.add_argument("--stop-time", type=float, default=4.0, help="simulated time (s, default 4)")
+    s.add_argument("--stop-time", type=float, default=None,
+                   help="simulated time (s, default 4, or the SSP's DefaultExperiment stopTime)")
     s.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
     s.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                    help="parameter before initialisation, e.g. MotionController.enable_TVFB=false")
@@ -120,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--csv", type=Path, default=Path("out/simulation.csv"), help="result file")
     s.add_argument("--fmu-dir", type=Path, default=None, help="folder of the .fmu files (default: fmus/)")
     s.add_argument("--progress", action="store_true", help="show a progress bar")
+    ssp_cli.add_simulate_arguments(s)
+    ssp_cli.add_arguments(sub)
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
@@ -129,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         run_all(a.out, only=tuple(a.only) if a.only else ("step", "ptp", "cp"))
         print((a.out / "summary.md").read_text())
         return 0
+    if ssp_cli.handles(a):
+        return ssp_cli.run(a)
     if a.command == "simulate":
         a.csv.parent.mkdir(parents=True, exist_ok=True)
         try:

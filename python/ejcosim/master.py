@@ -10,6 +10,12 @@ Loads FMUs, connects outputs to inputs by name, and steps them at a fixed commun
 - ``jacobi``: every component takes its inputs from the outputs at t, then all step (the
   fixed-step algorithm of libcosim).
 
+Clock: ``"float"`` (default) passes t = t0 + k·h and the constant h; ``"ns"`` is libcosim's
+clock, integer nanoseconds: t_k = (t0_ns + k·h_ns)/1e9 and the step t_{k+1} − t_k (which differs
+from h in the last bits). The closed loop with stick–slip friction amplifies these 1-ulp
+differences (PTP, 2.1 s: θ_M and p_tip 2e-6 relative, single samples of u up to 0.65 V), so
+bit-identical agreement with libcosim needs ``"ns"``.
+
 Initial values are propagated in initialization mode (outputs → inputs, in order, twice) and
 again after it. The hot loop calls the FMI functions through ctypes on preallocated value
 reference and value arrays: one fmi2GetReal per connected source group writes straight into the
@@ -82,16 +88,22 @@ class Master:
 
     ``components``: name → ``.fmu`` path; ``connections``: the wiring; ``order``: step order
     (default: the order of ``components``); ``step``: communication step h (s);
-    ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``.
+    ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``; ``clock``: ``"float"`` or ``"ns"``
+    (module docstring).
     """
 
     def __init__(self, components: Mapping[str, str | Path], connections: Sequence[Connection],
                  order: Sequence[str] | None = None, step: float = STEP,
-                 algorithm: str = "gauss-seidel") -> None:
+                 algorithm: str = "gauss-seidel", clock: str = "float") -> None:
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
         if not step > 0:
             raise ValueError(f"step must be > 0, got {step}")
+        if clock not in ("float", "ns"):
+            raise ValueError(f"clock must be 'float' or 'ns', not {clock!r}")
+        if clock == "ns" and abs(step * 1e9 - round(step * 1e9)) > 1e-6:
+            raise ValueError(f"clock 'ns' needs a step of whole nanoseconds, got {step}")
+        self.clock = clock
         self.paths = {n: Path(p) for n, p in components.items()}
         self.connections = list(connections)
         self.order = list(order or components)
@@ -215,12 +227,19 @@ class Master:
         finally:
             for c in comps.values():
                 c.fmu.free()
-        times = start_time + np.arange(n_steps + 1) * h
+        times = self._times(start_time, n_steps)
         out = np.zeros(n_steps + 1, dtype=[("time", float)] + [(c, float) for c in columns])
         out["time"] = times
         for j, c in enumerate(columns):
             out[c] = data[:, j]
         return out
+
+    def _times(self, t0: float, n_steps: int) -> np.ndarray:
+        """The communication points t_0 … t_n (s) of the clock."""
+        if self.clock == "ns":
+            t0_ns, h_ns = round(t0 * 1e9), round(self.step * 1e9)
+            return np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n_steps + 1)])
+        return t0 + np.arange(n_steps + 1) * self.step
 
     def _recorders(self, comps: dict[str, _Component], outputs: Iterable[str]) -> list[str]:
         columns: list[str] = []
@@ -315,13 +334,19 @@ class Master:
                     raise _call_error(c, "fmi2GetReal", t0 + k * h)
 
         record(0)
+        ns = self.clock == "ns"
+        t0_ns, h_ns = round(t0 * 1e9), round(h * 1e9)
         jacobi = self.algorithm == "jacobi"
         tick = max(1, n_steps // 20)
         wall = _time.perf_counter()
         ev = 0
         next_event = events[0][0] if events else -1
         for k in range(n_steps):
-            t = t0 + k * h
+            if ns:  # libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k
+                t = (t0_ns + k * h_ns) / 1e9
+                c_h.value = (t0_ns + (k + 1) * h_ns) / 1e9 - t
+            else:
+                t = t0 + k * h
             c_t.value = t
             while k == next_event:
                 _, c, vr, val = events[ev]
@@ -383,11 +408,12 @@ CLOSED_LOOP_CONNECTIONS: tuple[Connection, ...] = tuple(
 )
 
 
-def default_system(fmu_dir: str | Path | None = None, algorithm: str = "gauss-seidel") -> Master:
+def default_system(fmu_dir: str | Path | None = None, algorithm: str = "gauss-seidel",
+                   clock: str = "float") -> Master:
     """The paper's closed loop from the built FMUs (default folder: ``fmus/`` of the repository)."""
     d = Path(fmu_dir) if fmu_dir else ROOT / "fmus"
     comps = {n: d / f"{n}.fmu" for n in ("TrajectoryGenerator", "MotionController", "ElasticJointRobot")}
-    return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm)
+    return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm, clock=clock)
 
 
 def simulate(stop_time: float, parameters: Mapping[str, Mapping[str, Any]] | None = None,

@@ -27,25 +27,24 @@ M(θ) = M_L(θ; pi) + diag(IA) holds with these numbers).
 
 SSV files follow SSP 1.0 (``http://ssp-standard.org/SSP1/SystemStructureParameterValues``):
 one ``ssv:Parameter`` per scalar with ``ssv:Real value=… unit=…``, the units defined in
-``ssv:Units``. Values are written with Python's shortest round-trip ``repr``, so
-``read_ssv(write_ssv(p)) == p`` exactly.
+``ssv:Units``. Reading and writing go through the generic SSV data classes of
+:mod:`ejcosim.ssp.ssv` (:func:`to_parameter_set`, :func:`from_parameter_set`); values are written
+with Python's shortest round-trip ``repr``, so ``read_ssv(write_ssv(p)) == p`` exactly.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
+from ..ssp.ssv import SSC_NS, SSV_NS, Parameter, ParameterSet, Unit  # noqa: F401 (SSC_NS, SSV_NS re-exported)
+from ..ssp.ssv import parse_ssv as generic_parse_ssv
+from ..ssp.ssv import ssv_string as generic_ssv_string
 from .geometry import NJ
 from .parameters import ALL_BASE_NAMES, BASE_NAMES
-
-SSV_NS: str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSC_NS: str = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 
 #: Per-joint vector fields of :class:`PlantParameters`: (field, SSV unit, description).
 JOINT_FIELDS: tuple[tuple[str, str, str], ...] = (
@@ -251,40 +250,20 @@ def table3(tables: dict, which: str) -> PlantParameters:
 # --- SSV read / write --------------------------------------------------------------------------
 
 
-def _fmt(x: float) -> str:
-    if not math.isfinite(x):
-        raise ValueError(f"non-finite parameter value {x}")
-    return repr(float(x))
+def to_parameter_set(p: PlantParameters) -> ParameterSet:
+    """``p`` as a generic SSP parameter set (:class:`ejcosim.ssp.ssv.ParameterSet`)."""
+    params = [Parameter(name, "Real", value, unit, desc) for name, value, unit, desc in p.scalars()]
+    used = sorted({x.unit for x in params if x.unit is not None})
+    return ParameterSet(
+        name=p.name, parameters=params, units=[Unit(u, dict(UNITS[u])) for u in used],
+        description=p.description, author=p.author, fileversion=p.fileversion,
+        generation_tool="ejcosim.model.paramsets",
+    )
 
 
 def ssv_string(p: PlantParameters) -> str:
     """The SSP 1.0 SSV document of ``p`` (UTF-8 text, deterministic)."""
-    ET.register_namespace("ssv", SSV_NS)
-    ET.register_namespace("ssc", SSC_NS)
-    root = ET.Element(
-        f"{{{SSV_NS}}}ParameterSet",
-        {
-            "version": "1.0",
-            "name": p.name,
-            "description": p.description,
-            "author": p.author,
-            "fileversion": p.fileversion,
-            "generationTool": "ejcosim.model.paramsets",
-        },
-    )
-    params = ET.SubElement(root, f"{{{SSV_NS}}}Parameters")
-    used: list[str] = []
-    for name, value, unit, desc in p.scalars():
-        el = ET.SubElement(params, f"{{{SSV_NS}}}Parameter", {"name": name, "description": desc})
-        ET.SubElement(el, f"{{{SSV_NS}}}Real", {"value": _fmt(value), "unit": unit})
-        if unit not in used:
-            used.append(unit)
-    units = ET.SubElement(root, f"{{{SSV_NS}}}Units")
-    for unit in sorted(used):
-        u = ET.SubElement(units, f"{{{SSC_NS}}}Unit", {"name": unit})
-        ET.SubElement(u, f"{{{SSC_NS}}}BaseUnit", {k: str(v) for k, v in UNITS[unit].items()})
-    ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    return generic_ssv_string(to_parameter_set(p))
 
 
 def write_ssv(p: PlantParameters, path: str | Path) -> Path:
@@ -295,54 +274,60 @@ def write_ssv(p: PlantParameters, path: str | Path) -> Path:
     return path
 
 
-def parse_ssv(text: str) -> PlantParameters:
-    """A :class:`PlantParameters` from SSV text (the inverse of :func:`ssv_string`).
-
-    Every parameter must carry the unit this module expects for its name.
-    """
-    root = ET.fromstring(text)
-    if root.tag != f"{{{SSV_NS}}}ParameterSet":
-        raise ValueError(f"not an SSP 1.0 ParameterSet: root element {root.tag}")
+def from_parameter_set(ps: ParameterSet, file: str = "<ssv>") -> PlantParameters:
+    """A :class:`PlantParameters` from a generic parameter set (the inverse of
+    :func:`to_parameter_set`). Every parameter must be a Real with the unit this module expects
+    for its name."""
     expected = {n: base_unit(n) for n in ALL_BASE_NAMES}
     for f, unit, _ in JOINT_FIELDS:
         for i in range(1, NJ + 1):
             expected[f"{f}[{i}]"] = unit
     values: dict[str, float] = {}
     notes: dict[str, str] = {}
-    for el in root.iter(f"{{{SSV_NS}}}Parameter"):
-        name = el.get("name", "")
-        real = el.find(f"{{{SSV_NS}}}Real")
-        if name not in expected or real is None:
-            raise ValueError(f"unexpected SSV parameter {name!r}")
-        if real.get("unit") != expected[name]:
-            raise ValueError(f"{name}: unit {real.get('unit')!r}, expected {expected[name]!r}")
-        values[name] = float(real.get("value", "nan"))
-        notes[name] = el.get("description", "")
+    for prm in ps.parameters:
+        if prm.name not in expected or prm.type != "Real":
+            raise ValueError(f"{file}: unexpected SSV parameter {prm.name!r}")
+        if prm.unit != expected[prm.name]:
+            raise ValueError(f"{file}: {prm.name}: unit {prm.unit!r}, expected {expected[prm.name]!r}")
+        values[prm.name] = float(prm.value)
+        notes[prm.name] = prm.description or ""
+    missing = [n for n in ALL_BASE_NAMES if n not in values]
+    if missing:
+        raise ValueError(f"{file}: SSV lacks the base parameters {missing}")
     pi = {n: values[n] for n in ALL_BASE_NAMES}
     kw: dict[str, Vec6 | None] = {}
     for f, _, _ in JOINT_FIELDS:
         keys = [f"{f}[{i}]" for i in range(1, NJ + 1)]
         present = [k in values for k in keys]
         if any(present) and not all(present):
-            raise ValueError(f"SSV defines only part of {f}[1..6]")
+            raise ValueError(f"{file}: SSV defines only part of {f}[1..6]")
         kw[f] = tuple(values[k] for k in keys) if all(present) else None
     if kw["n_G"] is None or kw["e"] is None:
-        raise ValueError("SSV must define n_G[1..6] and e[1..6]")
+        raise ValueError(f"{file}: SSV must define n_G[1..6] and e[1..6]")
     default_notes = {k: _default_description(k) for k in values}
     return PlantParameters(
-        name=root.get("name", ""),
+        name=ps.name,
         pi=pi,
-        description=root.get("description", ""),
-        author=root.get("author", ""),
-        fileversion=root.get("fileversion", ""),
+        description=ps.description or "",
+        author=ps.author or "",
+        fileversion=ps.fileversion or "",
         notes={k: v for k, v in notes.items() if v != default_notes.get(k)},
         **kw,  # type: ignore[arg-type]
     )
 
 
+def parse_ssv(text: str, file: str = "<ssv>") -> PlantParameters:
+    """A :class:`PlantParameters` from SSV text (the inverse of :func:`ssv_string`).
+
+    Every parameter must carry the unit this module expects for its name; ``file`` names the
+    source in error messages.
+    """
+    return from_parameter_set(generic_parse_ssv(text, file), file)
+
+
 def read_ssv(path: str | Path) -> PlantParameters:
     """Read an SSV file written by :func:`write_ssv`."""
-    return parse_ssv(Path(path).read_text(encoding="utf-8"))
+    return parse_ssv(Path(path).read_text(encoding="utf-8"), str(path))
 
 
 def same(a: PlantParameters, b: PlantParameters) -> bool:

@@ -1,0 +1,321 @@
+"""The package's SSP sources under ``ssp/`` and the ``.ssp`` archives packed from them.
+
+Usage::
+
+    python -m ejcosim.ssp.build generate [--check]   # (re)write ssp/*.ssd and the experiment .ssv
+    python -m ejcosim.ssp.build pack [--out ssp]     # ssp/PTP.ssp, ssp/CP.ssp (make ssp)
+
+Sources (committed; ``generate`` derives them from the built FMUs and the paper's tables, a test
+checks that regenerating changes nothing):
+
+- ``ssp/SystemStructure.ssd`` — the closed loop (SPEC 7) with the **PTP** experiment's bindings;
+  ``ssp/CP.ssd`` — the same system with the **CP** experiment's bindings. Three components from
+  ``resources/<id>.fmu`` in step order (trajectory, controller, plant), every input and output
+  of each FMU as a connector (its name, type and unit), the 42 scalar connections, the units,
+  and the DefaultExperiment with the 0.25 ms step as ``osp:FixedStepAlgorithm``.
+- ``ssp/parameters/``: ``TV800_nominal.ssv`` (plant; and the Table 1 / Table 3 sets of the paper,
+  written by :mod:`ejcosim.model.nominal_fit`), ``Table2_controller.ssv`` (the paper's Table 2
+  gains and control period, TVFB and feedforward on), ``PTP.ssv`` and ``CP.ssv`` (the
+  trajectory of each experiment), ``CP_start_posture.ssv`` (the plant's q0 for the CP run:
+  q_ref(t0) of ``CP.ssv``, read from the TrajectoryGenerator FMU).
+
+Each component has exactly one parameter binding: libcosim applies only the first binding of a
+component (``ssp_loader.cpp``), so a second one would be silently lost there. The plant's and the
+controller's model parameters that a set does not bind are the FMU defaults, which are the
+nominal set (``fmu_src/robot_model/nominal_parameters.h`` is generated from
+``TV800_nominal.ssv``).
+
+``pack`` writes one archive per experiment (its SSD as ``SystemStructure.ssd``, the FMUs under
+``resources/``, the bound ``.ssv`` files under ``parameters/``), checks it against the SSP 1.0
+schema and the FMUs, and reads it back (the read must equal what was packed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..master import CLOSED_LOOP_CONNECTIONS, ROOT, STEP
+from .archive import read_ssp, write_ssp
+from .check import ModelInfo, check_ssp, model_info
+from .schema import validate_ssd, validate_ssv
+from .ssd import (
+    Component,
+    Connection,
+    Connector,
+    DefaultExperiment,
+    ParameterBinding,
+    SystemStructure,
+    ssd_string,
+)
+from .ssv import Parameter, ParameterSet, Unit, read_ssv, ssv_string
+
+__all__ = ["EXPERIMENTS", "Experiment", "generate", "pack", "sources"]
+
+TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
+#: Components in step order (Gauss–Seidel: trajectory, controller, plant).
+COMPONENTS = (TG, MC, EJR)
+SSP_DIR = ROOT / "ssp"
+PARAMS = "parameters"
+TOOL = "ejcosim.ssp.build"
+AUTHOR = "ejcosim"
+PAPER_TABLES = ROOT.parent / "shared" / "reference" / "tv800_params.json"
+#: Dwell after the CP square before the run ends (s), as in ``experiments.cp_runs``.
+CP_DWELL_AFTER = 0.6
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment: its SSD under ``ssp/``, a description and one ``.ssv`` per component."""
+
+    name: str
+    ssd: str
+    description: str
+    bindings: tuple[tuple[str, str], ...]  #: (component, parameters/<file>.ssv)
+
+
+EXPERIMENTS = (
+    Experiment("PTP", "SystemStructure.ssd",
+               "TV800 closed loop (SPEC 7), PTP reciprocal move of Fig. 8 between [0, 90, 0, 0, 0, 0] and "
+               "[5, 95, 5, 5, 5, 5] deg, two moves and their dwells; Table 2 controller with TVFB and "
+               "feedforward; nominal plant.",
+               ((TG, f"{PARAMS}/PTP.ssv"), (MC, f"{PARAMS}/Table2_controller.ssv"),
+                (EJR, f"{PARAMS}/TV800_nominal.ssv"))),
+    Experiment("CP", "CP.ssd",
+               "TV800 closed loop (SPEC 7), CP square of Fig. 11 with the tool vertical and a dwell at P1; "
+               "Table 2 controller with TVFB and feedforward; nominal plant (the FMU defaults) started "
+               "at the square's first posture.",
+               ((TG, f"{PARAMS}/CP.ssv"), (MC, f"{PARAMS}/Table2_controller.ssv"),
+                (EJR, f"{PARAMS}/CP_start_posture.ssv"))),
+)
+
+#: The trajectory parameters of each experiment (FMU defaults except ``mode``).
+PTP_PARAMETERS = ("mode", "q_A", "q_B", "t_start", "T_move", "T_dwell", "ptp_order", "n_cycles")
+CP_PARAMETERS = ("mode", "t_start", "square_side", "square_centre", "square_angle", "tool_yaw", "v_path",
+                 "T_acc", "T_corner", "n_laps", "ik_back", "ik_elbow_down", "ik_wrist_flip",
+                 "singularity_margin")
+
+
+def _scalars(model: ModelInfo, names: tuple[str, ...]) -> list[str]:
+    out = []
+    for n in names:
+        if n in model.variables:
+            out.append(n)
+        else:
+            k = 1
+            while f"{n}[{k}]" in model.variables:
+                out.append(f"{n}[{k}]")
+                k += 1
+            if k == 1:
+                raise KeyError(f"{model.source}: no variable {n!r}")
+    return out
+
+
+def _units_of(models: list[ModelInfo], names: set[str]) -> list[Unit]:
+    out: dict[str, Unit] = {"1": Unit("1", {})} if "1" in names else {}
+    for m in models:
+        for n in sorted(names):
+            if n in m.units and n not in out:
+                out[n] = m.units[n]
+    return [out[n] for n in sorted(out)]
+
+
+def _parameter(model: ModelInfo, name: str, value: object | None = None,
+               description: str | None = None) -> Parameter:
+    v = model.variables[name]
+    val = model.default(name) if value is None else value
+    unit = (model.unit_of(name) or "1") if v.type == "Real" else None  # "1": dimensionless
+    return Parameter(name, v.type, val, unit, description if description is not None else v.description)  # type: ignore[arg-type]
+
+
+def _set(name: str, description: str, model: ModelInfo, params: list[Parameter],
+         author: str = AUTHOR) -> ParameterSet:
+    units = _units_of([model], {p.unit for p in params if p.unit})
+    return ParameterSet(name=name, parameters=params, units=units, description=description, author=author,
+                        fileversion="1.0", generation_tool=TOOL)
+
+
+def table2_controller(mc: ModelInfo, tables: dict) -> ParameterSet:
+    """The paper's Table 2 controller: gains, control period and the joint-5 filter (from the
+    transcribed tables), TVFB and feedforward on."""
+    t2 = tables["table2_system_control"]
+    rows: list[tuple[str, object]] = [("Ts", t2["control_period_s"])]
+    for var, key in (("k_PP", "k_PP_per_s"), ("k_FV", "k_FV"), ("t_IV", "t_IV_s"), ("k_PV", "k_PV"),
+                     ("k_TV", "k_TV")):
+        rows += [(f"{var}[{i}]", float(x)) for i, x in enumerate(t2[key], start=1)]
+    rows += [("lpf5_fc", t2["joint5_current_lowpass_cutoff_Hz"]), ("enable_TVFB", True), ("enable_FF", True)]
+    params = [_parameter(mc, n, float(v) if not isinstance(v, bool) else v) for n, v in rows]
+    return _set("Table2_controller",
+                "Oaki (IFAC 2020) Table 2: the motion controller of the experiments - control period Ts, "
+                "P position loop k_PP, FF-I-P velocity loop k_FV, t_IV, k_PV, TVFB gains k_TV, 100 Hz "
+                "low-pass filter on joint 5; TVFB and rigid-joint feedforward on. The controller's model "
+                "parameters are not bound: the FMU defaults are the nominal plant set (TV800_nominal.ssv).",
+                mc, params, author="J. Oaki (paper); transcribed by ejcosim")
+
+
+def ptp_set(tg: ModelInfo) -> ParameterSet:
+    """The PTP reciprocal move of Fig. 8 (the TrajectoryGenerator defaults, mode 1)."""
+    params = [_parameter(tg, n, 1 if n == "mode" else None) for n in _scalars(tg, PTP_PARAMETERS)]
+    return _set("PTP", "PTP reciprocal move of Fig. 8 (SPEC 5): q_A = [0, 90, 0, 0, 0, 0] deg <-> "
+                "q_B = [5, 95, 5, 5, 5, 5] deg, 7th-order rest-to-rest polynomial, T_move = 0.3 s, "
+                "T_dwell = 0.7 s, first move at t_start.", tg, params)
+
+
+def cp_set(tg: ModelInfo) -> ParameterSet:
+    """The CP square of Fig. 11 (the TrajectoryGenerator defaults, mode 2)."""
+    params = [_parameter(tg, n, 2 if n == "mode" else None) for n in _scalars(tg, CP_PARAMETERS)]
+    return _set("CP", "CP square of Fig. 11 (SPEC 5): 0.2 m square parallel to the X0-Y0 plane, tool "
+                "pointing down, corners P1..P4, straight edges with a smooth velocity profile, ending at "
+                "P1; joint references by the analytic inverse kinematics of the TrajectoryGenerator.",
+                tg, params)
+
+
+def cp_start_posture(ejr: ModelInfo, cp: ParameterSet) -> ParameterSet:
+    """The plant's q0 for the CP run: q_ref at t0 of the CP trajectory, as the TrajectoryGenerator
+    FMU (``fmus/``) computes it in initialization mode (``experiments.initial_posture``)."""
+    from ..experiments import initial_posture
+
+    q0 = initial_posture(cp.values())
+    params = [_parameter(ejr, f"q0[{i}]", float(x), f"start posture of joint {i}: q_ref[{i}](t0) of CP.ssv")
+              for i, x in enumerate(q0, start=1)]
+    return _set("CP_start_posture",
+                "Start posture of the plant for the CP experiment: the joint references at t0 of CP.ssv "
+                "(the square's first corner P1, tool vertical), read from the TrajectoryGenerator FMU in "
+                "initialization mode by python -m ejcosim.ssp.build generate. The links start there at "
+                "rest in static equilibrium; all other plant parameters are the FMU defaults (nominal).",
+                ejr, params)
+
+
+def cp_stop_time(cp: ParameterSet) -> float:
+    """End of the CP run (s): t_start + 4 n_laps (square_side / v_path + T_acc + T_corner) (each
+    edge: cruise plus one ramp duration, the ramps being symmetric), then the dwell."""
+    v = cp.values()
+    edge = float(v["square_side"]) / float(v["v_path"]) + float(v["T_acc"]) + float(v["T_corner"])
+    t = float(v["t_start"]) + 4 * int(v["n_laps"]) * edge + CP_DWELL_AFTER
+    return round(t / STEP) * STEP
+
+
+def ptp_stop_time(ptp: ParameterSet) -> float:
+    """End of the PTP run (s): t_start + 2 (T_move + T_dwell), the two moves of Fig. 8."""
+    v = ptp.values()
+    t = float(v["t_start"]) + 2 * (float(v["T_move"]) + float(v["T_dwell"]))
+    return round(t / STEP) * STEP
+
+
+def system_structure(models: dict[str, ModelInfo], exp: Experiment, stop_time: float) -> SystemStructure:
+    """The closed loop with the experiment's bindings (module docstring)."""
+    comps = []
+    used_units: set[str] = set()
+    for name in COMPONENTS:
+        m = models[name]
+        conns = []
+        for v in m.variables.values():
+            if v.causality in ("input", "output"):
+                unit = m.unit_of(v.name) if v.type == "Real" else None
+                conns.append(Connector(v.name, v.causality, v.type, unit))
+                if unit:
+                    used_units.add(unit)
+        bindings = [ParameterBinding(source=src) for c, src in exp.bindings if c == name]
+        comps.append(Component(name, f"resources/{m.identifier}.fmu", conns, bindings))
+    connections = []
+    for c in CLOSED_LOOP_CONNECTIONS:
+        src = _scalars(models[c.src], (c.src_var,))
+        dst = _scalars(models[c.dst], (c.dst_var,))
+        assert len(src) == len(dst)
+        connections += [Connection(c.src, s, c.dst, d) for s, d in zip(src, dst)]
+    return SystemStructure(
+        name=f"TV800_{exp.name}", system="TV800_closed_loop", components=comps, connections=connections,
+        units=_units_of([models[n] for n in COMPONENTS], used_units),
+        default_experiment=DefaultExperiment(0.0, stop_time, STEP),
+        system_description="TrajectoryGenerator -> MotionController -> ElasticJointRobot, theta_M fed back "
+                           "(SPEC 7); components in Gauss-Seidel step order",
+        description=exp.description, author=AUTHOR, fileversion="1.0", generation_tool=TOOL,
+    )
+
+
+def sources(tables: Path | None = None) -> dict[Path, str]:
+    """The generated SSP sources (path → text): the SSDs and the experiment/controller .ssv files,
+    derived from the built FMUs in ``fmus/`` and the paper's tables."""
+    models = {n: model_info(ROOT / "fmus" / f"{n}.fmu") for n in COMPONENTS}
+    paper = json.loads(Path(tables or PAPER_TABLES).read_text())
+    ptp, cp = ptp_set(models[TG]), cp_set(models[TG])
+    sets = {"PTP": ptp, "CP": cp, "Table2_controller": table2_controller(models[MC], paper),
+            "CP_start_posture": cp_start_posture(models[EJR], cp)}
+    out = {SSP_DIR / PARAMS / f"{k}.ssv": ssv_string(v) for k, v in sets.items()}
+    stops = {"PTP": ptp_stop_time(ptp), "CP": cp_stop_time(cp)}
+    for exp in EXPERIMENTS:
+        out[SSP_DIR / exp.ssd] = ssd_string(system_structure(models, exp, stops[exp.name]))
+    return out
+
+
+def generate(check: bool = False) -> list[Path]:
+    """Write the sources (or, with ``check``, return those whose committed text differs)."""
+    changed = []
+    for path, text in sources().items():
+        old = path.read_text(encoding="utf-8") if path.is_file() else None
+        if old != text:
+            changed.append(path)
+            if not check:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_text(text, encoding="utf-8")
+    return changed
+
+
+def pack(out: Path | None = None, fmu_dir: Path | None = None, ssp_dir: Path | None = None,
+         quiet: bool = False) -> list[Path]:
+    """Pack one ``.ssp`` per experiment into ``out`` (default ``ssp/``), each checked against the
+    SSP 1.0 schema and its FMUs and read back; returns the archive paths."""
+    out = Path(out or SSP_DIR)
+    fmu_dir = Path(fmu_dir or ROOT / "fmus")
+    ssp_dir = Path(ssp_dir or SSP_DIR)
+    paths = []
+    for exp in EXPERIMENTS:
+        ssp = read_ssp(ssp_dir / exp.ssd, resource_dir=fmu_dir)
+        check_ssp(ssp)
+        path = write_ssp(ssp, out / f"{exp.name}.ssp")
+        back = read_ssp(path)  # schema-checks the packed SSD and every packed .ssv again
+        if back != ssp:
+            raise RuntimeError(f"{path}: reading the packed archive does not give what was packed")
+        paths.append(path)
+        if not quiet:
+            print(f"packed {path}: {len(ssp.ssd.components)} components, {len(ssp.ssd.connections)} "
+                  f"connections, {sum(len(c.bindings) for c in ssp.ssd.components)} parameter bindings, "
+                  f"stop time {ssp.ssd.default_experiment.stop_time} s; SSP 1.0 schema and FMUs checked")
+    return paths
+
+
+def validate_sources(ssp_dir: Path | None = None) -> None:
+    """Schema-check every ``.ssd`` and ``.ssv`` under ``ssp/`` (the parameter library included)."""
+    d = Path(ssp_dir or SSP_DIR)
+    for p in sorted(d.glob("*.ssd")):
+        validate_ssd(p.read_bytes(), str(p))
+    for p in sorted((d / PARAMS).glob("*.ssv")):
+        validate_ssv(p.read_bytes(), str(p))
+        read_ssv(p)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ejcosim.ssp.build", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    g = sub.add_parser("generate", help="(re)write ssp/*.ssd and the generated .ssv files")
+    g.add_argument("--check", action="store_true", help="only report files that would change (exit 1)")
+    p = sub.add_parser("pack", help="pack one .ssp per experiment, schema-checked")
+    p.add_argument("--out", type=Path, default=SSP_DIR, help="output folder (default: ssp/)")
+    p.add_argument("--fmu-dir", type=Path, default=ROOT / "fmus", help="the built FMUs (default: fmus/)")
+    a = ap.parse_args(argv)
+    if a.cmd == "generate":
+        changed = generate(check=a.check)
+        for c in changed:
+            print(f"{'would change' if a.check else 'wrote'} {c}")
+        return 1 if a.check and changed else 0
+    validate_sources()
+    pack(a.out, a.fmu_dir)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
