@@ -206,6 +206,9 @@ def main() -> int:
           f"{10 / wall:.1f}x ({10 / cl['loop_s']:.1f}x stepping only); the FMUs' own work "
           f"{fmu_s:.2f} s, the master {100 * (1 - fmu_s / cl['loop_s']):.0f} % of the stepping time "
           f"(target >= 10x, goal 20x)")
+    from .identification.cli import bench as identification_bench
+
+    identification_bench()
     return 0
 
 

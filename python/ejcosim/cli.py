@@ -101,6 +101,7 @@ def simulate_command(a: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the command."""
+    from .identification import cli as identify_cli
     from .ssp import cli as ssp_cli
 
     p = argparse.ArgumentParser(prog="python -m ejcosim", description=__doc__)
@@ -126,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--progress", action="store_true", help="show a progress bar")
     ssp_cli.add_simulate_arguments(s)
     ssp_cli.add_arguments(sub)
+    identify_cli.add_arguments(sub.add_parser("identify", help=identify_cli.HELP))
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
@@ -135,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         run_all(a.out, only=tuple(a.only) if a.only else ("step", "ptp", "cp"))
         print((a.out / "summary.md").read_text())
         return 0
+    if a.command == "identify":
+        return identify_cli.run(a)
     if ssp_cli.handles(a):
         return ssp_cli.run(a)
     if a.command == "simulate":

@@ -1,0 +1,312 @@
+"""The identification experiments, run on the plant FMU as the "real robot" (SPEC section 6).
+
+Only what a drive records is kept (:class:`~.data.Log`: u, θ_M, q_ref); the plant's parameters
+are never read. The FMU's own defaults (the nominal set) play the unknown truth.
+
+* :func:`prbs_experiment` — step 1: open-loop PRBS current on one joint around its holding
+  current, the other motors braked;
+* :func:`excitation_experiment` — step 2: the Fourier excitation trajectory (TrajectoryGenerator
+  mode 4) under the joint servos;
+* :func:`step_experiment` — step 4: a motor-velocity step on one joint (mode 3) under the joint
+  servos, TVFB and feedforward off as in the paper's step tests.
+
+Sensor model (:class:`Sensor`): the encoder quantisation is the plant's ``encoder_counts``
+(inside the loop, as on a robot); additive white noise of ``noise_std`` rad on the logged θ_M is
+measurement noise (in the open-loop PRBS test this is exactly sensor noise; in the closed-loop
+tests it is added to the record only, the servo sees the quantised angle).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.signal as sig
+
+from ..fmu import FMU
+from ..master import ROOT, default_system
+from ..model.resonances import ID_POSTURE
+from .data import NJ, Log
+
+TS = 0.00025  #: control period of the robot (s)
+TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
+
+#: Table 2 servo gains (the controller's defaults), recorded with every closed-loop log.
+SERVO_DEFAULTS: dict[str, Any] = {
+    "k_PP": [20.0] * 6,
+    "k_FV": [0.3] * 6,
+    "t_IV": [0.015] * 6,
+    "k_PV": [0.36, 0.36, 0.1, 0.1, 0.05, 0.02],
+    "lpf5_fc": 100.0,
+}
+#: Gear ratios and torque coefficients (Table 2): drive data, known to the pipeline.
+N_G = (1 / 121.5, 1 / 120.0, 1 / 100.0, 1 / 82.1667, 1 / 59.5, 1 / 50.0)
+E = (0.318, 0.318, 0.283, 0.226, 0.226, 0.219)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """Motor-side sensor model: encoder counts per motor revolution (0: ideal) and white noise
+    on the logged motor angle (rad, standard deviation), seeded. Default: a 17-bit encoder
+    (4.8e-5 rad per count, 0.19 rad/s velocity resolution at 0.25 ms) and 2e-5 rad of noise."""
+
+    encoder_counts: int = 2**17
+    noise_std: float = 2e-5
+    seed: int = 1
+
+    def apply(self, theta: np.ndarray, stream: int = 0) -> np.ndarray:
+        """The logged angle: ``theta`` plus the measurement noise (deterministic per stream)."""
+        if self.noise_std <= 0:
+            return theta
+        rng = np.random.default_rng([self.seed, stream])
+        return theta + rng.normal(0.0, self.noise_std, theta.shape)
+
+
+def fmu_path(name: str = EJR, fmu_dir: str | Path | None = None) -> Path:
+    return Path(fmu_dir or ROOT / "fmus") / f"{name}.fmu"
+
+
+def prbs(n: int, clock: int, amplitude: float, order: int = 15, seed: int = 1) -> np.ndarray:
+    """Pseudo-random binary sequence ±amplitude of n samples, held for ``clock`` samples per bit:
+    a maximum-length LFSR sequence of the given order (taps of x^15 + x^14 + 1 for 15), started
+    from a seed-dependent non-zero state."""
+    taps = {15: (15, 14), 11: (11, 9), 10: (10, 7), 9: (9, 5)}[order]
+    state = (seed * 2654435761) % (2**order - 1) + 1
+    nbits = -(-n // clock)
+    bits = np.empty(nbits)
+    for k in range(nbits):
+        b = ((state >> (taps[0] - 1)) ^ (state >> (taps[1] - 1))) & 1
+        state = ((state << 1) | b) & (2**order - 1)
+        bits[k] = 1.0 if b else -1.0
+    return amplitude * np.repeat(bits, clock)[:n]
+
+
+#: Default PRBS current amplitude per joint (V): well above each motor's Coulomb friction
+#: (e u ≈ 5–20 f_M), small enough that the links stay within a few degrees.
+PRBS_AMPLITUDE: tuple[float, ...] = (9.0, 9.0, 3.0, 4.5, 1.5, 0.75)
+
+
+def prbs_experiment(
+    joint: int,
+    duration: float = 4.0,
+    segments: int = 4,
+    amplitude: float | None = None,
+    clock: int = 4,
+    q0: Sequence[float] = ID_POSTURE,
+    sensor: Sensor = Sensor(),
+    seed: int = 1,
+    fmu_dir: str | Path | None = None,
+    highpass: float = 2.0,
+) -> Log:
+    """Step 1 on the FMU: ``segments`` records of ``duration`` s each (see :func:`prbs_record`),
+    every one from rest at ``q0`` with its own PRBS (seeds ``seed``, ``seed + 1``, …), so that
+    the open-loop drift of the gravity-loaded joints stays small; concatenated into one log whose
+    ``meta["segments"]`` holds the first sample of each record."""
+    logs = [
+        prbs_record(joint, duration, amplitude, clock, q0, sensor, seed + k, fmu_dir, highpass)
+        for k in range(segments)
+    ]
+    meta = dict(logs[0].meta)
+    meta["segments"] = [k * logs[0].n for k in range(segments)]
+    meta["seed"] = seed
+    return Log(TS, {s: np.concatenate([lg[s] for lg in logs]) for s in ("u", "theta_M")}, meta)
+
+
+def prbs_record(
+    joint: int,
+    duration: float = 4.0,
+    amplitude: float | None = None,
+    clock: int = 4,
+    q0: Sequence[float] = ID_POSTURE,
+    sensor: Sensor = Sensor(),
+    seed: int = 1,
+    fmu_dir: str | Path | None = None,
+    highpass: float = 2.0,
+) -> Log:
+    """Step 1 on the FMU: joint ``joint`` (1-based) free, the other five motors braked, at motor
+    posture ``q0`` (rad); u = holding current + PRBS (``clock`` samples per bit), open loop.
+
+    The holding current is the one the servo delivered at rest before the loop was opened:
+    e u_hold = n_G τ_G at the start (here read once from the plant's gear torque at the sagged
+    start, the same number a drive shows). Returns the log at Ts = 0.25 ms.
+    """
+    j = joint - 1
+    amp = PRBS_AMPLITUDE[j] if amplitude is None else amplitude
+    n = int(round(duration / TS))
+    brake = [True] * NJ
+    brake[j] = False
+    with FMU(fmu_path(fmu_dir=fmu_dir)) as f:
+        f.initialize(q0=list(q0), brake=brake, encoder_counts=sensor.encoder_counts)
+        hold = np.asarray(f.get("n_G")) * np.asarray(f.get("tau_G")) / np.asarray(f.get("e"))
+        u_hold = np.where(np.arange(NJ) == j, hold, 0.0)
+        excitation = prbs(n, clock, amp, seed=seed)
+        if highpass > 0:  # remove the PRBS's low-frequency content: it only makes the joint drift
+            bh, ah = sig.butter(2, highpass, "highpass", fs=1 / TS)
+            excitation = sig.lfilter(bh, ah, excitation)
+        lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
+        step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
+        setr = type(lib.fmi2SetReal)(("fmi2SetReal", lib))
+        getr = type(lib.fmi2GetReal)(("fmi2GetReal", lib))
+        vr_u = (ctypes.c_uint * NJ)(*f.vrs("u"))
+        vr_th = (ctypes.c_uint * NJ)(*f.vrs("theta_M"))
+        uu = (ctypes.c_double * NJ)(*u_hold)
+        th = np.zeros((n, NJ))
+        row = (ctypes.c_double * NJ)()
+        six, ch, one, ct = ctypes.c_size_t(NJ), ctypes.c_double(TS), ctypes.c_int(1), ctypes.c_double()
+        u_log = np.tile(u_hold, (n, 1))
+        u_log[:, j] += excitation
+        for k in range(n):
+            if getr(comp, vr_th, six, row) != 0:
+                raise RuntimeError(f"fmi2GetReal failed: {f.messages[-1:]}")
+            th[k] = row[:]
+            uu[j] = u_log[k, j]
+            if setr(comp, vr_u, six, uu) != 0:
+                raise RuntimeError(f"fmi2SetReal failed: {f.messages[-1:]}")
+            ct.value = k * TS
+            if step(comp, ct, ch, one) != 0:
+                raise RuntimeError(f"fmi2DoStep failed at t = {k * TS:.4f} s: {f.messages[-1:]}")
+    th = sensor.apply(th, stream=1000 * seed + joint)
+    meta = {
+        "kind": "prbs",
+        "joint": joint,
+        "brake": brake,
+        "u_hold": u_hold.tolist(),
+        "q0": list(map(float, q0)),
+        "prbs_amplitude": amp,
+        "prbs_clock": clock,
+        "prbs_highpass": highpass,
+        "encoder_counts": sensor.encoder_counts,
+        "noise_std": sensor.noise_std,
+        "n_G": list(N_G),
+        "e": list(E),
+    }
+    return Log(TS, {"u": u_log, "theta_M": th}, meta)
+
+
+def _closed_loop(
+    stop: float,
+    params: Mapping[str, Mapping[str, Any]],
+    meta: dict[str, Any],
+    sensor: Sensor,
+    stream: int,
+    fmu_dir: str | Path | None,
+) -> Log:
+    outs = [f"{MC}.u", f"{EJR}.theta_M", f"{TG}.q_ref"]
+    res = default_system(fmu_dir).run(stop, {k: dict(v) for k, v in params.items()}, outs)
+    sig = {
+        "u": np.column_stack([res[f"{MC}.u[{i}]"] for i in range(1, NJ + 1)]),
+        "theta_M": np.column_stack([res[f"{EJR}.theta_M[{i}]"] for i in range(1, NJ + 1)]),
+        "q_ref": np.column_stack([res[f"{TG}.q_ref[{i}]"] for i in range(1, NJ + 1)]),
+    }
+    # Row k of the master's record holds theta_M(t_k) and the command of the sample at t_(k-1)
+    # (applied over [t_(k-1), t_k)), and, in the Gauss-Seidel order trajectory -> controller ->
+    # plant, the reference the controller used at that sample. Log per sample k: the angle it
+    # measured, the reference it used and the command it computed.
+    sig = {"theta_M": sig["theta_M"][:-1], "u": sig["u"][1:], "q_ref": sig["q_ref"][1:]}
+    sig["theta_M"] = sensor.apply(sig["theta_M"], stream)
+    return Log(TS, sig, meta)
+
+
+def servo_parameters(q0: Sequence[float], sensor: Sensor, ff1: bool) -> dict[str, dict[str, Any]]:
+    """Controller and plant overrides of the identification runs: the joint servos only (TVFB
+    off, the model-based feedforward τ_FF2 off; τ_FF1 — pure servo gains, no model — as chosen)."""
+    mc = {"enable_TVFB": False, "enable_FF": bool(ff1), "enable_FF1": bool(ff1), "enable_FF2": False}
+    return {MC: mc, EJR: {"q0": list(q0), "encoder_counts": sensor.encoder_counts}}
+
+
+def _servo_meta(ff1: bool) -> dict[str, Any]:
+    return {
+        **SERVO_DEFAULTS,
+        "enable_FF1": bool(ff1),
+        "enable_FF2": False,
+        "enable_TVFB": False,
+        "n_G": list(N_G),
+        "e": list(E),
+    }
+
+
+def excitation_experiment(
+    a: np.ndarray,
+    b: np.ndarray,
+    f0: float,
+    periods: int,
+    q0: Sequence[float] = ID_POSTURE,
+    ramp: float = 1.0,
+    sensor: Sensor = Sensor(),
+    ff1: bool = True,
+    fmu_dir: str | Path | None = None,
+) -> Log:
+    """Step 2 on the FMU: the Fourier excitation q = q0 + w(t) Σ a sin + b cos (6 × 5 harmonics of
+    f0 Hz, faded in over ``ramp`` s after 0.1 s) for ``periods`` periods after the fade-in."""
+    a, b = np.asarray(a, float).reshape(NJ, 5), np.asarray(b, float).reshape(NJ, 5)
+    stop = 0.1 + ramp + periods / f0
+    p = servo_parameters(q0, sensor, ff1)
+    p[TG] = {
+        "mode": 4,
+        "q_A": list(q0),
+        "exc_a": a.ravel().tolist(),
+        "exc_b": b.ravel().tolist(),
+        "exc_f0": f0,
+        "exc_ramp": ramp,
+        "t_start": 0.1,
+    }
+    meta = {
+        "kind": "excitation",
+        "q0": list(map(float, q0)),
+        "f0": f0,
+        "ramp": ramp,
+        "t_start": 0.1,
+        "periods": periods,
+        "exc_a": a.ravel().tolist(),
+        "exc_b": b.ravel().tolist(),
+        "encoder_counts": sensor.encoder_counts,
+        "noise_std": sensor.noise_std,
+        **_servo_meta(ff1),
+    }
+    return _closed_loop(stop, p, meta, sensor, 200, fmu_dir)
+
+
+def step_experiment(
+    joint: int,
+    velocity: float = 50.0,
+    duration: float = 0.3,
+    t_step: float = 0.05,
+    after: float = 0.25,
+    q0: Sequence[float] = ID_POSTURE,
+    sensor: Sensor = Sensor(),
+    fmu_dir: str | Path | None = None,
+    plant: Mapping[str, Any] | None = None,
+    controller: Mapping[str, Any] | None = None,
+) -> Log:
+    """Step 4 on the FMU: motor-velocity step of ``velocity`` rad/s on ``joint`` for ``duration``
+    s from ``t_step`` s, observed ``after`` s more; servos only (feedforward and TVFB off).
+    ``plant`` / ``controller``: extra FMU parameter overrides (e.g. another parameter set)."""
+    stop = t_step + duration + after
+    p = servo_parameters(q0, sensor, ff1=False)
+    p[TG] = {
+        "mode": 3,
+        "q_A": list(q0),
+        "step_joint": joint,
+        "step_velocity": velocity,
+        "step_time": t_step,
+        "step_duration": duration,
+        "t_start": 0.0,
+    }
+    p[EJR].update(plant or {})
+    p[MC].update(controller or {})
+    meta = {
+        "kind": "step",
+        "joint": joint,
+        "velocity": velocity,
+        "duration": duration,
+        "t_step": t_step,
+        "q0": list(map(float, q0)),
+        "encoder_counts": sensor.encoder_counts,
+        "noise_std": sensor.noise_std,
+        **_servo_meta(False),
+    }
+    return _closed_loop(stop, p, meta, sensor, 300 + joint, fmu_dir)

@@ -1,0 +1,245 @@
+"""``python -m ejcosim identify …``: the identification pipeline from the command line.
+
+Wiring (in ``ejcosim/cli.py``)::
+
+    from .identification import cli as identify_cli
+    identify_cli.add_arguments(sub.add_parser("identify", help=identify_cli.HELP))
+    ...
+    if a.command == "identify":
+        return identify_cli.run(a)
+
+Examples::
+
+    python -m ejcosim identify                        # the FMU as the robot, full pipeline + report
+    python -m ejcosim identify --acquire-only --out out/id_logs   # only log the experiments (CSV)
+    python -m ejcosim identify --data out/id_logs/logs --truth ssp/parameters/TV800_nominal.ssv
+    python -m ejcosim identify --quick                # smaller experiments (a minute)
+
+:func:`bench` runs the full pipeline once and returns (and prints) the wall time of each step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+HELP = "identify the robot's parameters from motor-side data (the paper's four steps)"
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``identify`` options to a (sub)parser; returns it."""
+    p.description = (
+        HELP + ": step 1 resonances (PRBS, ARX), step 2 rigid model (excitation, LS), "
+        "step 3 initial elastic parameters, step 4 nonlinear least squares on velocity steps."
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/identification"),
+        help="output folder: identified .ssv, report.md, figures (default: out/identification)",
+    )
+    p.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="identify from logged CSV files in this folder instead of running the FMU",
+    )
+    p.add_argument("--fmu-dir", type=Path, default=None, help="folder of the built FMUs (default: fmus/)")
+    p.add_argument(
+        "--acquire-only",
+        action="store_true",
+        help="run the experiments on the FMU and write their logs (CSV) to OUT/logs, nothing else",
+    )
+    p.add_argument("--save-logs", action="store_true", help="also write the experiment logs to OUT/logs")
+    p.add_argument(
+        "--truth",
+        type=Path,
+        default=None,
+        help="reference parameter set (.ssv) for the report's error columns (default with the FMU: "
+        "its own nominal set; with --data: none)",
+    )
+    p.add_argument(
+        "--no-validate",
+        action="store_true",
+        help="skip the FMU validation runs (step responses, TVFB with the identified set)",
+    )
+    p.add_argument(
+        "--encoder-counts", type=int, default=None, help="encoder counts per motor revolution (0: ideal)"
+    )
+    p.add_argument(
+        "--noise-std", type=float, default=None, help="white noise on the logged motor angles (rad)"
+    )
+    p.add_argument(
+        "--seed", type=int, default=1, help="seed of the PRBS, the noise and the excitation design"
+    )
+    p.add_argument("--workers", type=int, default=2, help="processes for step 4 (default 2)")
+    p.add_argument(
+        "--no-compile",
+        action="store_true",
+        help="step 4 in CasADi's virtual machine instead of compiled C (slower, no compiler needed)",
+    )
+    p.add_argument("--max-iter", type=int, default=30, help="step 4 iterations at most (default 30)")
+    p.add_argument(
+        "--prior",
+        type=float,
+        default=1.0,
+        help="step 4: sigma of the weak prior on log(p / p_start) (default 1: a factor e)",
+    )
+    p.add_argument(
+        "--quick", action="store_true", help="smaller experiments (for a quick look; not the acceptance runs)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    return p
+
+
+def quick_config(cfg):
+    """Smaller experiments: four joints in step 1, fewer records and periods, three steps."""
+    return replace(
+        cfg,
+        step1_joints=(1, 2, 3, 5),
+        prbs_segments=2,
+        exc_periods=3,
+        exc_maxiter=40,
+        step_joints=(1, 2, 3),
+        step_after=0.15,
+        max_iter=10,
+    )
+
+
+def config_from(a: argparse.Namespace):
+    from .acquire import Sensor
+    from .pipeline import Config
+
+    s = Sensor()
+    sensor = Sensor(
+        s.encoder_counts if a.encoder_counts is None else a.encoder_counts,
+        s.noise_std if a.noise_std is None else a.noise_std,
+        a.seed,
+    )
+    cfg = Config(
+        fmu_dir=a.fmu_dir,
+        data=a.data,
+        sensor=sensor,
+        seed=a.seed,
+        workers=a.workers,
+        compiled=not a.no_compile,
+        max_iter=a.max_iter,
+        prior=a.prior,
+    )
+    return quick_config(cfg) if a.quick else cfg
+
+
+def _progress(quiet: bool):
+    t0 = time.perf_counter()
+
+    def say(msg: str) -> None:
+        if not quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", flush=True)
+
+    return say
+
+
+def run(a: argparse.Namespace) -> int:
+    """Run the command; returns the exit status."""
+    from ..model.paramsets import read_ssv
+    from . import pipeline, report
+
+    say = _progress(a.quiet)
+    try:
+        cfg = config_from(a)
+        if a.acquire_only:
+            if a.data is not None:
+                print("error: --acquire-only runs the FMU; it takes no --data", file=sys.stderr)
+                return 2
+            logs, _ = pipeline.acquire_logs(cfg, say)
+            paths = pipeline.save_logs(logs, a.out / "logs")
+            print(f"wrote {len(paths)} logs to {a.out / 'logs'}")
+            return 0
+        res = pipeline.run(cfg, say)
+        if a.save_logs:
+            pipeline.save_logs(res.logs, a.out / "logs")
+        truth_path = a.truth or (
+            ROOT / "ssp" / "parameters" / "TV800_nominal.ssv" if a.data is None else None
+        )
+        truth = read_ssv(truth_path) if truth_path else None
+        chk = report.write_report(res, a.out, truth=truth, run_validation=not a.no_validate, progress=say)
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    tm = res.timings
+    print(f"\nidentified set: {a.out / 'TV800_identified.ssv'}; report: {a.out / 'report.md'}")
+    print(
+        f"wall time: step 1 {tm['step1']:.2f} s, step 2 {tm['step2']:.2f} s, step 3 {tm['step3']:.2f} s, "
+        f"step 4 {tm['step4']:.2f} s; total {tm['total']:.1f} s (experiments included)"
+    )
+    if truth is not None:
+        lines = []
+        if chk.step1_max_dev is not None:
+            lines.append(f"step 1: largest resonance deviation {chk.step1_max_dev:.2f} % (<= 3 %)")
+        if chk.step2_well_max_err is not None:
+            lines.append(
+                f"step 2: well-excited base parameters {chk.step2_well_max_err:.2f} %, friction "
+                f"{chk.step2_friction_max_err:.2f} % (<= 5 %)"
+            )
+        if chk.step4_identifiable_max_err is not None:
+            lines.append(
+                f"step 4: identifiable parameters {chk.step4_identifiable_max_err:.2f} % (<= 10 %), "
+                f"smallest eig of M_L {chk.step4_min_eig:.3g} kg m^2 (> 0)"
+            )
+        if chk.step4_fit_rms is not None:
+            lines.append(
+                f"step 4: step responses {100 * chk.step4_fit_rms:.3f} % (fit), "
+                f"{100 * chk.step4_cross_rms:.3f} % (validation) RMS of theta_M' (<= 2 %)"
+            )
+        if chk.tvfb_true_db is not None:
+            lines.append(
+                f"TVFB: {chk.tvfb_identified_db:+.2f} dB with the identified set, {chk.tvfb_true_db:+.2f} dB "
+                f"with the true one (within 1 dB)"
+            )
+        print("\n".join(lines))
+    return 0
+
+
+def bench(progress: bool = True) -> dict[str, float]:
+    """Run the full pipeline on the FMU (no validation, no report) and return the wall time of each
+    step (s): ``step1`` … ``step4`` (identification), ``step1_acquire`` … (the simulated robot's
+    experiments), ``step2_design``, ``step4_compile_wait``, ``total``; printed as a table too."""
+    from . import pipeline
+    from . import simulator as sm
+
+    cached = sm.library_path().is_file()
+    res = pipeline.run(pipeline.Config(), _progress(not progress) if progress else None)
+    tm = dict(res.timings)
+    tm["step4_iterations"] = float(res.elastic.iterations)
+    tm["compiled_cached"] = float(bool(cached))
+    print("identification (full pipeline, the plant FMU as the robot):")
+    print(
+        f"  step 1 resonances        {tm['step1']:7.2f} s   (PRBS experiments on the FMU "
+        f"{tm['step1_acquire']:.2f} s)"
+    )
+    print(
+        f"  step 2 rigid model       {tm['step2']:7.2f} s   (excitation design {tm['step2_design']:.2f} s, "
+        f"run {tm['step2_acquire']:.2f} s)"
+    )
+    print(f"  step 3 initial elastic   {tm['step3']:7.2f} s")
+    print(
+        f"  step 4 nonlinear LS      {tm['step4']:7.2f} s   ({int(tm['step4_iterations'])} iterations; step "
+        f"experiments {tm['step4_acquire']:.2f} s; simulator "
+        f"{'cached' if cached else 'compiled in the background'}, waited {tm['step4_compile_wait']:.2f} s) "
+        "target <= 60 s"
+    )
+    print(f"  total                    {tm['total']:7.2f} s")
+    return tm
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = add_arguments(argparse.ArgumentParser(prog="python -m ejcosim.identification.cli"))
+    return run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,461 @@
+"""Step 4: nonlinear least squares of the 42 physical parameters on closed-loop velocity steps.
+
+Data: motor-velocity step responses (one :class:`~.data.Log` of kind ``step`` per joint; θ_M, u
+and the reference q_ref the controller used, servos only). Model: the closed-loop simulator of
+:mod:`.simulator` (the FMUs' own generated robot model, smooth friction). Cost, the paper's
+eq. (7) sampled every ``decimate`` control periods::
+
+    E_V = Σ_experiments Σ_k Σ_i (r Δθ̇_Mi(t_k)² + Δu_i(t_k)²) · decimate · Ts,   r = 0.1
+
+with Δ = simulated − measured (θ̇_M the drive's backward difference in both).
+
+Unknowns: the 42 parameters of :data:`.simulator.P_NAMES`, as z = log(p / p_init) (positivity).
+A weak prior z ~ N(0, ``prior``²) (default: a factor e) around the step-3 values is added in the
+units of E_V (scaled by the start's residual variance): it changes nothing the data determine and
+keeps the directions they do not (e.g. d_M4, whose d_M4/n_G4² is 0.7 % of FV4) from wandering.
+Solver: Levenberg–Marquardt (trust region |Δz|∞ ≤ ``max_step``) on the exact Jacobian (forward
+sensitivities through the simulator), the experiments shared between ``workers`` processes.
+
+Physical consistency is enforced: a step is accepted only if M_L(θ) stays positive definite
+(smallest eigenvalue ≥ ``pd_margin``) on a fixed set of postures over the joint limits (the plant
+FMU's own check grid plus random postures). M_L is affine in the ZZ terms and each ZZ_j adds
+ZZ_j a_j a_jᵀ, a positive semi-definite rank-one term (a_j the components of joint j's axis on
+the axes of joints 1…j), so the ZZ terms that keep M_L positive definite form a convex,
+upward-closed set: a feasible start stays feasible along accepted steps. An infeasible start has
+its ZZ terms raised (by the least common increment found by bisection) first.
+
+Identifiability at the solution: the Gauss–Newton covariance σ² (JᵀJ + prior)⁻¹ (σ² the residual
+variance) gives each parameter's relative standard deviation (the prior's 100 % where the data
+say nothing); the strongest correlation partner and the parameter's sensitivity (column norm of
+the Jacobian) say why a parameter is poorly identifiable.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import symbolic
+from ..model.geometry import JOINT_LIMITS, NJ
+from ..model.parameters import ALL_BASE_NAMES
+from ..model.paramsets import PlantParameters
+from . import simulator as sm
+from .data import Log
+
+R_WEIGHT = 0.1  #: r of eq. (7)
+
+
+@dataclass
+class Experiment:
+    """One step-response record prepared for the simulator."""
+
+    name: str
+    th_m0: np.ndarray  #: motor angles at the start (rad)
+    th_mr: np.ndarray  #: motor-angle reference per sample (N × 6, rad)
+    w: np.ndarray  #: measured motor velocity (N × 6, rad/s)
+    u: np.ndarray  #: measured command (N × 6, V)
+    joint: int
+
+
+def experiments_from_logs(logs: dict[str, Log]) -> list[Experiment]:
+    """The step logs as :class:`Experiment` (motor-side reference θ_MR = q_ref / n_G)."""
+    out = []
+    for name, log in logs.items():
+        if log.kind != "step":
+            continue
+        if "q_ref" not in log.signals:
+            raise ValueError(f"{name}: a step log needs the reference q_ref[1..6]")
+        n_g = np.asarray(log.meta["n_G"], float)
+        out.append(
+            Experiment(
+                name,
+                log["theta_M"][0].copy(),
+                log["q_ref"] / n_g,
+                log.omega_M(),
+                log["u"].copy(),
+                int(log.meta.get("joint", 0)),
+            )
+        )
+    if not out:
+        raise ValueError("no step-response logs")
+    return out
+
+
+def setup_from(params: PlantParameters, log: Log) -> sm.Setup:
+    """The simulator's fixed part: link parameters of ``params``, gains and drive data of ``log``."""
+    m = log.meta
+    return sm.Setup(
+        params.pi_vector(),
+        np.asarray(m["n_G"], float),
+        np.asarray(m["e"], float),
+        np.asarray(m["k_PP"], float),
+        np.asarray(m["k_FV"], float),
+        np.asarray(m["t_IV"], float),
+        np.asarray(m["k_PV"], float),
+        float(m.get("lpf5_fc", 100.0)),
+        log.Ts,
+    )
+
+
+def p_vector(params: PlantParameters) -> np.ndarray:
+    """The 42 physical parameters of a set, in :data:`.simulator.P_NAMES` order."""
+    return np.concatenate([[params.pi[z] for z in sm.ZZ_NAMES]] + [params.array(g) for g in sm.JOINT_GROUPS])
+
+
+def with_p(params: PlantParameters, p: np.ndarray, name: str, description: str = "") -> PlantParameters:
+    """A copy of ``params`` with the 42 physical parameters replaced by ``p``."""
+    pi = dict(params.pi)
+    for k, z in enumerate(sm.ZZ_NAMES):
+        pi[z] = float(p[k])
+    kw = {g: tuple(float(v) for v in p[6 + 6 * k : 12 + 6 * k]) for k, g in enumerate(sm.JOINT_GROUPS)}
+    return PlantParameters(
+        name=name, pi=pi, n_G=params.n_G, e=params.e, description=description, author=params.author, **kw
+    )
+
+
+# ----------------------------------------------------------------------------- workers
+
+_W: dict = {}
+
+
+def _worker_init(
+    exps: list[Experiment], c: np.ndarray, compiled: bool | str, decimate: int, r: float
+) -> None:
+    _W.update(sim=sm.Simulator(compiled=compiled), exps=exps, c=c, dec=decimate, r=r)
+
+
+def _weights(n: int, dec: int, ts: float, r: float) -> tuple[np.ndarray, np.ndarray]:
+    k = np.arange(0, n, dec)
+    wrow = np.sqrt(dec * ts) * np.concatenate([np.full(NJ, np.sqrt(r)), np.ones(NJ)])
+    return k, wrow
+
+
+def _residual(exp: Experiment, y: np.ndarray, k: np.ndarray, wrow: np.ndarray) -> np.ndarray:
+    meas = np.hstack([exp.w, exp.u])[k]
+    return (y[k] - meas) * wrow
+
+
+def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
+    sim, c, dec, r = _W["sim"], _W["c"], _W["dec"], _W["r"]
+    ts = float(c[sm.C_TS])
+    out = []
+    for exp in _W["exps"]:
+        k, wrow = _weights(len(exp.th_mr), dec, ts, r)
+        if sens:
+            y, dy = sim.run_sens(exp.th_m0, exp.th_mr, p, c)
+            res = _residual(exp, y, k, wrow)
+            jac = (dy[k] * wrow[None, :, None]).reshape(-1, sm.NP)
+            rv = res.reshape(-1)
+            out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv)))
+        else:
+            y = sim.run(exp.th_m0, exp.th_mr, p, c)
+            rv = _residual(exp, y, k, wrow).reshape(-1)
+            out.append((float(rv @ rv), None, None, len(rv)))
+    return out
+
+
+def _eval_task(args: tuple) -> list[tuple]:
+    return _eval(*args)
+
+
+class Objective:
+    """E_V and its Gauss–Newton quantities over the experiments, in ``workers`` processes."""
+
+    def __init__(
+        self,
+        exps: list[Experiment],
+        c: np.ndarray,
+        compiled: bool | str = True,
+        decimate: int = 4,
+        r: float = R_WEIGHT,
+        workers: int = 2,
+    ) -> None:
+        self.workers = max(1, min(workers, len(exps)))
+        self.n_evals = 0
+        self.n_sens = 0
+        if compiled is True:
+            compiled = sm.compiled_library()  # compile (or find) once, before the workers load it
+        if self.workers == 1:
+            _worker_init(exps, c, compiled, decimate, r)
+            self.pool = None
+        else:
+            chunks = [exps[i :: self.workers] for i in range(self.workers)]
+            ctx = mp.get_context("fork")
+            self.pool = [ctx.Pool(1, _worker_init, (ch, c, compiled, decimate, r)) for ch in chunks]
+
+    def __call__(
+        self, p: np.ndarray, sens: bool = False
+    ) -> tuple[float, np.ndarray | None, np.ndarray | None, int]:
+        if sens:
+            self.n_sens += 1
+        else:
+            self.n_evals += 1
+        if self.pool is None:
+            parts = _eval(p, sens)
+        else:
+            asyncs = [pl.apply_async(_eval_task, ((p, sens),)) for pl in self.pool]
+            parts = [x for a in asyncs for x in a.get()]
+        cost = sum(x[0] for x in parts)
+        n = sum(x[3] for x in parts)
+        if not sens:
+            return cost, None, None, n
+        h = sum(x[1] for x in parts)
+        g = sum(x[2] for x in parts)
+        return cost, h, g, n
+
+    def close(self) -> None:
+        if self.pool is not None:
+            for pl in self.pool:
+                pl.close()
+                pl.join()
+            self.pool = None
+
+
+# ----------------------------------------------------------------------------- consistency
+
+
+def workspace_postures(n_random: int = 3000, seed: int = 7) -> np.ndarray:
+    """The plant FMU's check grid (1875 postures) plus random ones within the joint limits (rad).
+    M_L does not depend on q1."""
+    f = [0.0, 0.25, 0.5, 0.75, 1.0]
+    lo, hi = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
+    grid = []
+    for a in f:
+        for b in f:
+            for c in f:
+                for d in f:
+                    for e in (0.0, 0.5, 1.0):
+                        x = np.array([0.0, a, b, c, d, e])
+                        q = lo + x * (hi - lo)
+                        q[0] = 0.0
+                        grid.append(q)
+    rng = np.random.default_rng(seed)
+    rand = lo + rng.random((n_random, NJ)) * (hi - lo)
+    return np.vstack([grid, rand])
+
+
+class Consistency:
+    """Smallest eigenvalue of M_L over :func:`workspace_postures` for a link parameter vector."""
+
+    def __init__(self, postures: np.ndarray | None = None) -> None:
+        self.q = workspace_postures() if postures is None else postures
+        self.f = symbolic.functions()["mass"].map(len(self.q))
+
+    def min_eig(self, pi: np.ndarray) -> tuple[float, np.ndarray]:
+        m = np.asarray(self.f(self.q.T, pi)).reshape(NJ, len(self.q), NJ).transpose(1, 0, 2)
+        ev = np.linalg.eigvalsh(m)[:, 0]
+        k = int(np.argmin(ev))
+        return float(ev[k]), self.q[k]
+
+
+def _pi_with(pi: np.ndarray, p: np.ndarray) -> np.ndarray:
+    out = pi.copy()
+    for k, idx in enumerate(sm.ZZ_INDEX):
+        out[idx] = p[k]
+    return out
+
+
+def make_consistent(
+    pi: np.ndarray, p: np.ndarray, cons: Consistency, margin: float
+) -> tuple[np.ndarray, float]:
+    """Raise the ZZ terms of p (proportionally, the least factor found by bisection) until M_L is
+    positive definite with ``margin`` on the posture set; returns (p, smallest eigenvalue)."""
+    lam, _ = cons.min_eig(_pi_with(pi, p))
+    if lam >= margin:
+        return p, lam
+    lo, hi = 0.0, 1.0
+    zz0 = p[:6].copy()
+    for _ in range(60):
+        q = p.copy()
+        q[:6] = zz0 + hi * (np.abs(zz0) + 1e-3)
+        if cons.min_eig(_pi_with(pi, q))[0] >= margin:
+            break
+        hi *= 2
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        q = p.copy()
+        q[:6] = zz0 + mid * (np.abs(zz0) + 1e-3)
+        if cons.min_eig(_pi_with(pi, q))[0] >= margin:
+            hi = mid
+        else:
+            lo = mid
+    q = p.copy()
+    q[:6] = zz0 + hi * (np.abs(zz0) + 1e-3)
+    return q, cons.min_eig(_pi_with(pi, q))[0]
+
+
+# ----------------------------------------------------------------------------- the fit
+
+
+@dataclass
+class ElasticResult:
+    """Step 4's estimate and diagnostics."""
+
+    params: PlantParameters  #: the identified set
+    p0: np.ndarray  #: initial values (step 3, made consistent)
+    p: np.ndarray  #: identified values
+    cost0: float  #: E_V at the start
+    cost: float  #: E_V at the solution
+    iterations: int
+    n_sens: int  #: simulations with sensitivities
+    n_evals: int  #: simulations without
+    seconds: float
+    rel_std: np.ndarray  #: relative standard deviation of each parameter (Gauss–Newton)
+    sensitivity: np.ndarray  #: column norm of the weighted Jacobian in log parameters, / max
+    partner: list[tuple[str, float]]  #: strongest correlation partner and coefficient
+    min_eig: float  #: smallest eigenvalue of M_L over the posture set (kg m²)
+    min_eig_posture: np.ndarray
+    history: list[tuple[int, float, float, float]] = field(default_factory=list)
+    #: (iteration, E_V, lambda, wall time s)
+    p_history: list[np.ndarray] = field(default_factory=list)  #: p after each iteration
+
+
+def fit(
+    exps: list[Experiment],
+    start: PlantParameters,
+    setup: sm.Setup,
+    compiled: bool | str = True,
+    workers: int = 2,
+    decimate: int = 4,
+    r: float = R_WEIGHT,
+    max_iter: int = 30,
+    pd_margin: float = 2e-4,
+    max_step: float = 1.0,
+    bound: float = np.log(1e3),
+    tol: float = 1e-5,
+    prior: float = 1.0,
+    progress: Callable[[str], None] | None = None,
+    name: str = "identified",
+) -> ElasticResult:
+    """Levenberg–Marquardt on E_V from ``start`` (see the module docstring)."""
+    say = progress or (lambda s: None)
+    t0 = time.perf_counter()
+    cons = Consistency()
+    pi_fixed = setup.pi.copy()
+    p_start = p_vector(start)
+    p0, lam0 = make_consistent(pi_fixed, p_start, cons, pd_margin)
+    if not np.array_equal(p0, p_start):
+        say(f"start made physically consistent (ZZ raised; smallest eig of M_L {lam0:.3g} kg m²)")
+    c = setup.vector()
+    obj = Objective(exps, c, compiled=compiled, decimate=decimate, r=r, workers=workers)
+    try:
+        z = np.zeros(sm.NP)
+
+        def p_of(zz: np.ndarray) -> np.ndarray:
+            return p0 * np.exp(zz)
+
+        cost, h, g, n_res = obj(p_of(z), sens=True)
+        cost0 = cost
+        # weak prior: z ~ N(0, prior²) around the step-3 values, in the units of E_V (s² = the
+        # start's residual variance); it only holds the directions the data do not determine
+        s2p = cost0 / n_res / prior**2 if prior > 0 else 0.0
+
+        def total(cst: float, zz: np.ndarray) -> float:
+            return cst + s2p * float(zz @ zz)
+
+        lam = 1e-3
+        history = [(0, cost, lam, time.perf_counter() - t0)]
+        p_hist = [p_of(z)]
+        say(f"step 4: start E_V = {cost:.6g}")
+        it = 0
+        f_cur = total(cost, z)
+        for it in range(1, max_iter + 1):
+            d = p_of(z)
+            hz = h * np.outer(d, d) + s2p * np.eye(sm.NP)
+            gz = g * d + s2p * z
+            dh = np.diag(hz).copy()
+            accepted = False
+            for _ in range(30):
+                a = hz + lam * np.diag(dh)
+                try:
+                    dz = -np.linalg.solve(a, gz)
+                except np.linalg.LinAlgError:
+                    lam *= 10
+                    continue
+                if np.max(np.abs(dz)) > max_step:  # trust region: damp more
+                    lam *= 4
+                    continue
+                zn = np.clip(z + dz, -bound, bound)
+                pn = p_of(zn)
+                ev, _ = cons.min_eig(_pi_with(pi_fixed, pn))
+                if ev < pd_margin:
+                    lam *= 4
+                    continue
+                cn, *_ = obj(pn)
+                fn = total(cn, zn)
+                if fn < f_cur:
+                    accepted = True
+                    break
+                lam *= 4
+            if not accepted:
+                say(f"  iteration {it}: no decrease (lambda {lam:.2g}): converged")
+                break
+            rel = (f_cur - fn) / f_cur
+            z = zn
+            cost, h, g, n_res = obj(p_of(z), sens=True)
+            f_cur = total(cost, z)
+            lam = max(lam / 5, 1e-9)
+            history.append((it, cost, lam, time.perf_counter() - t0))
+            p_hist.append(p_of(z))
+            say(
+                f"  iteration {it}: E_V = {cost:.6g} (-{100 * rel:.3g} %), |dz| = {np.max(np.abs(dz)):.3g}, "
+                f"lambda {lam:.2g}, {time.perf_counter() - t0:.1f} s"
+            )
+            if rel < tol:
+                break
+        p = p_of(z)
+        # identifiability: Gauss-Newton covariance in log parameters
+        d = p
+        hz = h * np.outer(d, d)
+        s2 = cost / max(n_res - sm.NP, 1)
+        # posterior covariance of z (data and prior): a parameter the data do not determine shows
+        # the prior's σ (100 %), not a spurious 0 from a pseudo-inverse
+        cov = s2 * np.linalg.inv(hz + max(s2p, 1e-12 * np.max(np.diag(hz))) * np.eye(sm.NP))
+        rel_std = np.sqrt(np.abs(np.diag(cov)))
+        sens_norm = np.sqrt(np.diag(hz))
+        sens_norm = sens_norm / sens_norm.max()
+        sd = np.where(rel_std > 0, rel_std, 1.0)
+        corr = cov / np.outer(sd, sd)
+        partner = []
+        for i in range(sm.NP):
+            row = np.abs(corr[i]).copy()
+            row[i] = 0
+            j = int(np.argmax(row))
+            partner.append((sm.P_NAMES[j], float(corr[i, j])))
+        ev, qev = cons.min_eig(_pi_with(pi_fixed, p))
+        params = with_p(
+            start,
+            p,
+            name,
+            "ejcosim identification, step 4: nonlinear least squares of the 42 "
+            "physical parameters on closed-loop motor-velocity step responses (cost 7, r = "
+            f"{r}); the other link base parameters from step 2",
+        )
+        return ElasticResult(
+            params,
+            p0,
+            p,
+            cost0,
+            cost,
+            it,
+            obj.n_sens,
+            obj.n_evals,
+            time.perf_counter() - t0,
+            rel_std,
+            sens_norm,
+            partner,
+            ev,
+            qev,
+            history,
+            p_hist,
+        )
+    finally:
+        obj.close()
+
+
+def link_pi(params: PlantParameters) -> np.ndarray:
+    return np.array([params.pi[n] for n in ALL_BASE_NAMES])

@@ -1,0 +1,214 @@
+"""Step 1: resonances from a PRBS test, by a SISO ARX model of high order (paper §3.1, SPEC 6).
+
+From a :class:`~.data.Log` of kind ``prbs`` (joint i driven, the others braked):
+
+1. input ``u_i`` minus its holding current, output ``θ̇_Mi`` (backward difference of the encoder
+   angle, as the drive computes it), both mean-free;
+2. optionally decimated by ``decimate`` (both filtered by the same zero-phase anti-alias
+   low-pass, which leaves their relation unchanged) — 1 kHz by default, the band of interest being
+   5–200 Hz;
+3. ARX ``A(q) y = B(q) u + e`` with ``na = nb = order`` (60 by default) and one sample of delay,
+   by linear least squares (QR);
+4. FRF ``H(e^{jωT}) = B / A`` on a fine logarithmic grid; the anti-resonances f_Z are the notches
+   (local minima of |H|) and the resonances f_P the peaks, both with a prominence of at least
+   ``prominence_db`` on the log magnitude, between ``f_min`` and ``f_max``; each refined by a
+   parabola through the log magnitude.
+
+Units: Hz, V, rad/s; the FRF in (rad/s)/V.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal as sig
+
+from .data import Log
+
+
+@dataclass
+class ARX:
+    """An ARX model y(k) + Σ a_i y(k-i) = Σ b_i u(k-nk+1-i) … sampled at ``dt`` (s)."""
+
+    a: np.ndarray  #: [1, a_1 … a_na]
+    b: np.ndarray  #: [b_0 … b_(nb-1)] applied to u(k-nk), u(k-nk-1), …
+    nk: int  #: input delay (samples)
+    dt: float  #: sample time (s)
+    residual_rms: float  #: RMS of the equation error
+    fit: float  #: 1 - |e| / |y| (one-step-ahead)
+
+    def roots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous-time equivalents s = ln(z)/dt (1/s) of the zeros and poles with Im s > 0."""
+        out = []
+        for c in (self.b, self.a):
+            z = np.roots(c).astype(complex)
+            z = z[np.abs(z) > 1e-12]
+            s = np.log(z) / self.dt
+            out.append(s[s.imag > 0])
+        return out[0], out[1]
+
+    def frf(self, f: np.ndarray) -> np.ndarray:
+        """Complex FRF at frequencies ``f`` (Hz)."""
+        z = np.exp(-2j * np.pi * np.asarray(f) * self.dt)
+        num = np.polyval(self.b[::-1], z) * z**self.nk
+        den = np.polyval(self.a[::-1], z)
+        return num / den
+
+
+def _arx_rows(y: np.ndarray, u: np.ndarray, na: int, nb: int, nk: int) -> tuple[np.ndarray, np.ndarray]:
+    n0 = max(na, nb + nk - 1)
+    rows = len(y) - n0
+    phi = np.empty((max(rows, 0), na + nb))
+    for i in range(1, na + 1):
+        phi[:, i - 1] = -y[n0 - i : len(y) - i]
+    for i in range(nb):
+        d = nk + i
+        phi[:, na + i] = u[n0 - d : len(u) - d]
+    return phi, y[n0:]
+
+
+def arx_fit(
+    y: np.ndarray | list[np.ndarray], u: np.ndarray | list[np.ndarray], na: int, nb: int, nk: int, dt: float
+) -> ARX:
+    """Least-squares ARX(na, nb, nk) of output y on input u (1-D arrays of equal length, or lists
+    of such records: the regressor rows of each record are stacked)."""
+    ys = [np.asarray(v, float) for v in (y if isinstance(y, list) else [y])]
+    us = [np.asarray(v, float) for v in (u if isinstance(u, list) else [u])]
+    parts = [_arx_rows(a, b, na, nb, nk) for a, b in zip(ys, us, strict=True)]
+    phi = np.vstack([p[0] for p in parts])
+    target = np.concatenate([p[1] for p in parts])
+    if len(target) < 4 * (na + nb):
+        raise ValueError(f"ARX({na}, {nb}): {len(target)} equations are too few")
+    scale = np.linalg.norm(phi, axis=0)
+    scale[scale == 0] = 1.0
+    theta, *_ = np.linalg.lstsq(phi / scale, target, rcond=None)
+    theta /= scale
+    e = target - phi @ theta
+    return ARX(
+        np.concatenate([[1.0], theta[:na]]),
+        theta[na:],
+        nk,
+        dt,
+        float(np.sqrt(np.mean(e**2))),
+        float(1 - np.linalg.norm(e) / np.linalg.norm(target)),
+    )
+
+
+@dataclass
+class FRFResult:
+    """Step 1 for one joint: the ARX model, its FRF on a grid, and the frequencies read off."""
+
+    joint: int  #: 1-based joint
+    model: ARX
+    freq: np.ndarray  #: grid (Hz)
+    frf: np.ndarray  #: complex FRF (rad/s per V)
+    f_Z: list[float] = field(default_factory=list)  #: anti-resonances (Hz, ascending)
+    f_P: list[float] = field(default_factory=list)  #: resonances (Hz, ascending)
+    notch: list[float] = field(default_factory=list)  #: |FRF| minima (Hz) the f_Z belong to
+    peak: list[float] = field(default_factory=list)  #: |FRF| maxima (Hz) the f_P belong to
+    zeta_Z: list[float] = field(default_factory=list)  #: damping ratios of the ARX zeros
+    zeta_P: list[float] = field(default_factory=list)  #: damping ratios of the ARX poles
+    depth_Z: list[float] = field(default_factory=list)  #: notch prominences (dB)
+    height_P: list[float] = field(default_factory=list)  #: peak prominences (dB)
+    coherence: tuple[np.ndarray, np.ndarray] | None = None  #: (f, γ²) of the raw data (Welch)
+
+
+def _refine(f: np.ndarray, mag: np.ndarray, k: int) -> float:
+    if 0 < k < len(f) - 1:
+        a, b, c = mag[k - 1], mag[k], mag[k + 1]
+        den = a - 2 * b + c
+        if den != 0:
+            d = 0.5 * (a - c) / den
+            # log-spaced grid: interpolate in log f
+            lf = np.log(f[k - 1 : k + 2])
+            return float(np.exp(lf[1] + d * (lf[2] - lf[0]) / 2))
+    return float(f[k])
+
+
+def read_extrema(
+    freq: np.ndarray, frf: np.ndarray, prominence_db: float = 3.0, f_min: float = 3.0, f_max: float = 250.0
+) -> tuple[list, list, list, list]:
+    """Notches and peaks of |frf| on the grid ``freq`` (Hz): (f_Z, f_P, depths dB, heights dB)."""
+    db = 20 * np.log10(np.abs(frf))
+    sel = (freq >= f_min) & (freq <= f_max)
+    f, m = freq[sel], db[sel]
+    pk, pp = sig.find_peaks(m, prominence=prominence_db)
+    nt, pn = sig.find_peaks(-m, prominence=prominence_db)
+    f_p = [_refine(f, m, k) for k in pk]
+    f_z = [_refine(f, -m, k) for k in nt]
+    return f_z, f_p, list(pn["prominences"]), list(pp["prominences"])
+
+
+def modal_frequency(
+    roots: np.ndarray, f_ext: float, window: float = 0.15, zeta_max: float = 0.5
+) -> tuple[float, float]:
+    """Natural frequency |s|/2π (Hz) and damping ratio of the lightly damped root nearest (in log
+    frequency, within ±``window``) to the FRF extremum at ``f_ext``; (f_ext, NaN) if there is none."""
+    f = np.abs(roots) / (2 * np.pi)
+    zeta = -roots.real / np.abs(roots)
+    ok = (np.abs(np.log(f / f_ext)) < np.log1p(window)) & (np.abs(zeta) < zeta_max)
+    if not ok.any():
+        return f_ext, float("nan")
+    k = np.flatnonzero(ok)[np.argmin(np.abs(np.log(f[ok] / f_ext)))]
+    return float(f[k]), float(zeta[k])
+
+
+def identify_frf(
+    log: Log,
+    order: int = 60,
+    decimate: int = 4,
+    prominence_db: float = 3.0,
+    f_min: float = 3.0,
+    f_max: float | None = None,
+    n_grid: int = 6000,
+) -> FRFResult:
+    """Step 1 on one PRBS log: ARX(order, order, 1) from u_i to θ̇_Mi and the frequencies."""
+    if log.kind != "prbs":
+        raise ValueError(f"expected a PRBS log, got kind {log.kind!r}")
+    j = int(log.meta["joint"]) - 1
+    u = log["u"][:, j] - float(np.asarray(log.meta.get("u_hold", [0.0] * 6))[j])
+    y = log.omega_M()[:, j]
+    bounds = list(log.meta.get("segments", [0])) + [len(u)]
+    us, ys = [], []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        uu, yy = u[a + 1 : b], y[a + 1 : b]  # a record's first velocity has no backward difference
+        if decimate > 1:
+            # the same zero-phase FIR anti-alias filter on both: the u -> y relation is unchanged
+            uu = sig.decimate(uu, decimate, ftype="fir", zero_phase=True)
+            yy = sig.decimate(yy, decimate, ftype="fir", zero_phase=True)
+        us.append(uu - uu.mean())
+        ys.append(yy - yy.mean())
+    dt = log.Ts * max(decimate, 1)
+    model = arx_fit(ys, us, order, order, 1, dt)
+    nyq = 0.5 / dt
+    f_hi = min(f_max or 0.4 / dt, 0.9 * nyq)
+    freq = np.geomspace(1.0, f_hi, n_grid)
+    h = model.frf(freq)
+    notch, peak, dz, hp = read_extrema(freq, h, prominence_db, f_min, f_hi)
+    zeros, poles = model.roots()
+    mz = [modal_frequency(zeros, f) for f in notch]
+    mp = [modal_frequency(poles, f) for f in peak]
+    fc, coh = sig.coherence(us[0], ys[0], fs=1 / dt, nperseg=min(len(us[0]), 1024))
+    return FRFResult(
+        j + 1,
+        model,
+        freq,
+        h,
+        f_Z=[m[0] for m in mz],
+        f_P=[m[0] for m in mp],
+        notch=notch,
+        peak=peak,
+        zeta_Z=[m[1] for m in mz],
+        zeta_P=[m[1] for m in mp],
+        depth_Z=dz,
+        height_P=hp,
+        coherence=(fc, coh),
+    )
+
+
+def nearest(found: list[float], target: float) -> float:
+    """The frequency of ``found`` nearest to ``target`` (NaN if none)."""
+    if not found:
+        return float("nan")
+    return float(min(found, key=lambda f: abs(np.log(f / target))))

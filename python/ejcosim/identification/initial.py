@@ -1,0 +1,257 @@
+"""Step 3: initial elastic-joint parameters from steps 1 and 2 (paper §3.4, SPEC 6).
+
+Each joint is taken as a two-inertia system at the step-1 posture: motor inertia J_M = m_M/n_G²
+and link inertia J_L on a gear spring k_G (link side), J_M + J_L = M_ii(θ) the diagonal element
+of the rigid model's inertia (4) at that posture (which the paper chose to make joint 1's the
+largest), so that::
+
+    ω_Z² = k_G / J_L,   ω_P² = k_G (1/J_L + 1/J_M)   ⇒   J_M = M_ii (f_Z/f_P)²,  k_G = ω_Z² J_L
+
+* joints 1 and 2 (IA1, IA2 are inside ZZR1, ZZR2 in step 2): J_M and k_G from f_Z, f_P;
+  ZZR1, ZZR2 of the link model = step 2's minus J_M;
+* joints 3–6 (IA known from step 2): J_M = IA, J_L = M_ii − IA and k_G = ω_Z² J_L with the
+  joint's own anti-resonance f_Z (the lowest one in its FRF that an earlier joint does not
+  already show, as f_Z3 = 32 Hz and f_Z5 = 55 Hz in the paper); a joint whose FRF shows none
+  (joint 6 here: its gear mode is damped to ζ ≈ 0.3 by d_L6) gets ``fallback_f_Z`` and is flagged.
+
+Damping: d_M/n_G² = d_L = d_G = 0.5 FV (the paper's tentative split); f_M = n_G FS. All other
+link base parameters (products included) are step 2's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import symbolic
+from ..model.geometry import GRAVITY, NJ
+from ..model.parameters import ALL_BASE_NAMES
+from ..model.paramsets import PlantParameters
+from .frf import FRFResult
+from .rigid import RigidResult, link_parameters
+
+#: ZZ base parameter of each joint's own link (the 6 link terms step 4 adjusts).
+ZZ_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
+#: Anti-resonance assumed for a joint whose FRF shows none (Hz).
+FALLBACK_F_Z = 150.0
+
+
+@dataclass
+class JointFrequencies:
+    """The frequencies step 3 uses per joint (Hz; NaN where not available) and their origin."""
+
+    f_Z: np.ndarray
+    f_P: np.ndarray
+    source: list[str] = field(default_factory=list)
+
+
+def joint_frequencies(
+    frfs: dict[int, FRFResult], tol: float = 0.03, fallback_f_Z: float = FALLBACK_F_Z
+) -> JointFrequencies:
+    """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
+
+    Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
+    attributed to an earlier joint is that joint's (the zeros are the braked link system's modes,
+    common to every FRF), so joint i's own is the lowest remaining one."""
+    f_z = np.full(NJ, np.nan)
+    f_p = np.full(NJ, np.nan)
+    src: list[str] = []
+    known: list[float] = []
+    for j in range(1, NJ + 1):
+        r = frfs.get(j)
+        zs = [] if r is None else [z for z in r.f_Z if all(abs(z / k - 1) > tol for k in known)]
+        if zs:
+            f_z[j - 1] = zs[0]
+            known.append(zs[0])
+            # the resonance above it: the lowest peak above the anti-resonance
+            ps = [p for p in (r.f_P if r else []) if p > zs[0]]
+            if ps:
+                f_p[j - 1] = ps[0]
+            src.append("step 1")
+        else:
+            f_z[j - 1] = fallback_f_Z
+            src.append(
+                f"no anti-resonance found: f_Z = {fallback_f_Z:g} Hz assumed"
+                if r is not None
+                else f"not tested: f_Z = {fallback_f_Z:g} Hz assumed"
+            )
+    return JointFrequencies(f_z, f_p, src)
+
+
+@dataclass
+class InitialResult:
+    """Step 3's set and the two-inertia quantities behind it (link side, per joint)."""
+
+    params: PlantParameters
+    M_ii: np.ndarray  #: diagonal of the rigid inertia M(θ) at the step-1 posture (kg m²)
+    J_M: np.ndarray  #: motor inertia m_M/n_G² (kg m²)
+    J_L: np.ndarray  #: link inertia M_ii − J_M (kg m²)
+    freqs: JointFrequencies
+
+
+def initial_parameters(
+    frfs: dict[int, FRFResult],
+    rigid: RigidResult,
+    n_G: np.ndarray,
+    e: np.ndarray,
+    q: np.ndarray,
+    fallback_f_Z: float = FALLBACK_F_Z,
+    name: str = "identified_initial",
+) -> InitialResult:
+    """Step 3 (see the module docstring); ``q``: the step-1 posture (rad)."""
+    n_G = np.asarray(n_G, float)
+    fr = joint_frequencies(frfs, fallback_f_Z=fallback_f_Z)
+    pi = link_parameters(rigid)
+    ia = np.array([0.0, 0.0] + [rigid.value[f"IA{i}"] for i in range(3, 7)])
+    m_rigid = np.asarray(symbolic.functions()["mass"](q, np.array([pi[k] for k in ALL_BASE_NAMES])))
+    m_ii = np.diag(m_rigid) + ia
+    wz = 2 * np.pi * fr.f_Z
+    j_m = ia.copy()
+    for i in (0, 1):
+        if np.isfinite(fr.f_P[i]):
+            j_m[i] = m_ii[i] * (fr.f_Z[i] / fr.f_P[i]) ** 2
+        else:
+            raise ValueError(f"joint {i + 1}: step 1 found no resonance f_P; IA{i + 1} cannot be separated")
+    j_l = m_ii - j_m
+    k_g = wz**2 * j_l
+    pi_link = dict(pi)
+    pi_link["ZZR1"] -= j_m[0]
+    pi_link["ZZR2"] -= j_m[1]
+    fv = np.array([rigid.value[f"FV{i}"] for i in range(1, 7)])
+    fs = np.array([rigid.value[f"FS{i}"] for i in range(1, 7)])
+    p = PlantParameters(
+        name=name,
+        pi=pi_link,
+        n_G=tuple(n_G),
+        e=tuple(e),
+        m_M=tuple(j_m * n_G**2),
+        k_G=tuple(k_g),
+        d_M=tuple(0.5 * fv * n_G**2),
+        d_L=tuple(0.5 * fv),
+        d_G=tuple(0.5 * fv),
+        f_M=tuple(fs * n_G),
+        description="ejcosim identification, step 3: initial elastic-joint parameters from the "
+        "resonances (step 1) and the rigid model (step 2)",
+        author="ejcosim.identification",
+    )
+    return InitialResult(p, m_ii, j_m, j_l, fr)
+
+
+def gravity_check(p: PlantParameters, q: np.ndarray) -> np.ndarray:
+    """g_L at posture q (N m) for a set: a quick sanity value for reports."""
+    return np.asarray(symbolic.functions()["gravity"](q, p.pi_vector(), GRAVITY)).ravel()
+
+
+# ----------------------------------------------------------------------------- refinement
+
+
+def measured_frequencies(
+    frfs: dict[int, FRFResult], tol: float = 0.03
+) -> tuple[list[float], dict[int, list[float]]]:
+    """All distinct anti-resonances of the step-1 FRFs (the braked link system's modes, shared by
+    every joint; within ``tol`` they are one) and each joint's resonances (Hz)."""
+    zeros: list[float] = []
+    for j in sorted(frfs):
+        for z in frfs[j].f_Z:
+            if all(abs(z / k - 1) > tol for k in zeros):
+                zeros.append(z)
+    return sorted(zeros), {j: list(frfs[j].f_P) for j in sorted(frfs)}
+
+
+def _model_frequencies(
+    p: PlantParameters, q: np.ndarray, joints: list[int]
+) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    import scipy.linalg as sla
+
+    from ..model.resonances import _signed_hz, system_matrices  # the package's linearisation
+
+    mm, kk = system_matrices(p, q, ())
+    zeros = _signed_hz(sla.eigh(kk, mm, eigvals_only=True))
+    poles = {}
+    for j in joints:
+        mm, kk = system_matrices(p, q, (j - 1,))
+        poles[j] = _signed_hz(sla.eigh(kk, mm, eigvals_only=True))[1:]  # p_0 is quasi-rigid
+    return zeros, poles
+
+
+@dataclass
+class Refinement:
+    """The frequency refinement of step 3: the set, the frequencies it matches, the residuals."""
+
+    params: PlantParameters
+    pairs: list[tuple[str, float, float, float]]  #: (what, measured Hz, model before, model after)
+    iterations: int
+
+
+def refine_frequencies(
+    init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined"
+) -> Refinement:
+    """An extension of step 3 (not in the paper): k_G (6) and the motor inertias m_M1, m_M2 fitted
+    so that the undamped linearisation of the full 6-DOF elastic model at the step-1 posture
+    (:func:`ejcosim.model.resonances.system_matrices`, with step 2's link inertia) has every
+    anti-resonance and resonance step 1 found, each paired with the nearest model frequency.
+    The two-inertia formulas treat each joint alone; the anti-resonances f_Z3 and f_Z5 are in fact
+    coupled modes of several links, which puts their k_G far off (×2–3) — a poor start for step 4.
+    Joints whose gear mode step 1 did not see keep their value. Damping is left as step 3 set it."""
+    import scipy.optimize as so
+
+    p0 = init.params
+    zeros, poles = measured_frequencies(frfs)
+    joints = [j for j in sorted(poles) if poles[j]]
+    seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1] == "step 1"]
+    free_k = [j - 1 for j in seen]
+
+    def unpack(x: np.ndarray) -> PlantParameters:
+        k = p0.array("k_G").copy()
+        k[free_k] *= np.exp(x[: len(free_k)])
+        m = p0.array("m_M").copy()
+        m[:2] *= np.exp(x[len(free_k) :])
+        pi = dict(p0.pi)
+        n = p0.array("n_G")
+        # ZZR1, ZZR2 of the link keep the rigid model's total (ZZR + IA) fixed
+        for i, zz in ((0, "ZZR1"), (1, "ZZR2")):
+            pi[zz] = p0.pi[zz] - (m[i] - p0.array("m_M")[i]) / n[i] ** 2
+        return PlantParameters(
+            name=name,
+            pi=pi,
+            n_G=p0.n_G,
+            e=p0.e,
+            m_M=tuple(m),
+            k_G=tuple(k),
+            d_M=p0.d_M,
+            d_L=p0.d_L,
+            d_G=p0.d_G,
+            f_M=p0.f_M,
+            description=p0.description + "; k_G and m_M1, m_M2 refined on all step-1 "
+            "frequencies with the 6-DOF linearisation",
+            author=p0.author,
+        )
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        mz, mp = _model_frequencies(unpack(x), q, joints)
+        r = [
+            np.min(np.abs(np.log(np.abs(mz) / f)))
+            * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
+            for f in zeros
+        ]
+        for j in joints:
+            for f in poles[j]:
+                k = int(np.argmin(np.abs(np.log(np.abs(mp[j]) / f))))
+                r.append(np.log(abs(mp[j][k]) / f))
+        return np.array(r)
+
+    def table(x: np.ndarray) -> list[float]:
+        mz, mp = _model_frequencies(unpack(x), q, joints)
+        vals = [float(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))]) for f in zeros]
+        for j in joints:
+            vals += [float(mp[j][np.argmin(np.abs(np.log(np.abs(mp[j]) / f)))]) for f in poles[j]]
+        return vals
+
+    x0 = np.zeros(len(free_k) + 2)
+    before = table(x0)
+    sol = so.least_squares(residual, x0, method="lm", x_scale=1.0, diff_step=1e-4, max_nfev=400)
+    after = table(sol.x)
+    labels = [("f_Z", f) for f in zeros] + [(f"f_P joint {j}", f) for j in joints for f in poles[j]]
+    pairs = [(w, f, b, a) for (w, f), b, a in zip(labels, before, after)]
+    return Refinement(unpack(sol.x), pairs, int(sol.nfev))

@@ -1,0 +1,339 @@
+"""Identification from motor-side data (issue 5, SPEC 6): the four steps against the plant FMU as
+the real robot, whose own (nominal) parameters are the truth the tests — and only the tests and the
+report — compare with.
+
+One module-scoped run of the whole pipeline with the default experiments, its logs written to CSV
+and read back (the path a user's logged data takes), feeds the step tests; unit tests check the
+pieces (ARX, regressor, step-3 formulas, simulator, sensitivities) on their own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from ejcosim.fmu import FMU
+from ejcosim.identification import (
+    acquire,
+    cli,
+    data,
+    elastic,
+    frf,
+    initial,
+    pipeline,
+    report,
+    rigid,
+    validate,
+)
+from ejcosim.identification import simulator as sm
+from ejcosim.model.paramsets import read_ssv
+from ejcosim.model.resonances import ID_POSTURE, joint_frf
+
+TRUTH = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+
+
+@pytest.fixture(scope="module")
+def logs_dir(tmp_path_factory: pytest.TempPathFactory):
+    """Every experiment of the default pipeline, run on the FMU and written as CSV logs."""
+    logs, design = pipeline.acquire_logs(pipeline.Config())
+    folder = tmp_path_factory.mktemp("id_logs")
+    pipeline.save_logs(logs, folder)
+    return folder, logs, design
+
+
+@pytest.fixture(scope="module")
+def result(logs_dir) -> pipeline.Result:
+    """The pipeline on the logs read back from CSV (compiled simulator, as the CLI runs it)."""
+    folder, _, design = logs_dir
+    res = pipeline.run(pipeline.Config(data=folder))
+    res.design = design
+    return res
+
+
+@pytest.fixture(scope="module")
+def sagged() -> np.ndarray:
+    with FMU(ROOT / "fmus" / "ElasticJointRobot.fmu") as f:
+        f.initialize(q0=list(ID_POSTURE), brake=[True] * 6)
+        return np.asarray(f.get("theta_L"))
+
+
+# ----------------------------------------------------------------------------- logs
+
+
+def test_csv_logs_round_trip_exactly(logs_dir) -> None:
+    folder, logs, _ = logs_dir
+    back = data.read_logs(folder)
+    assert set(back) == set(logs)
+    for k, lg in logs.items():
+        assert back[k].Ts == lg.Ts and back[k].kind == lg.kind
+        for s, v in lg.signals.items():
+            assert np.array_equal(back[k][s], v), (k, s)
+    assert back["prbs_joint2"].meta["segments"] == logs["prbs_joint2"].meta["segments"]
+
+
+def test_log_reader_refuses_malformed_files(tmp_path) -> None:
+    p = tmp_path / "bad.csv"
+    p.write_text("time,u[1]\n0,1\n")
+    with pytest.raises(ValueError, match="ejcosim-log"):
+        data.read_csv(p)
+    with pytest.raises(FileNotFoundError):
+        data.read_logs(tmp_path / "empty_dir_that_is_missing")
+
+
+def test_prbs_is_a_maximum_length_sequence() -> None:
+    s = acquire.prbs(2**10 - 1, 1, 1.0, order=10, seed=3)
+    assert set(np.unique(s)) == {-1.0, 1.0}
+    assert abs(s.sum()) == 1  # an m-sequence has one more +1 than -1 (or the reverse)
+
+
+# ----------------------------------------------------------------------------- step 1
+
+
+def test_arx_fit_is_exact_on_arx_data() -> None:
+    rng = np.random.default_rng(0)
+    a = np.array([1.0, -1.5, 0.7])
+    b = np.array([0.5, 0.25])
+    u = rng.normal(size=3000)
+    y = np.zeros_like(u)
+    for k in range(2, len(u)):
+        y[k] = -a[1] * y[k - 1] - a[2] * y[k - 2] + b[0] * u[k - 1] + b[1] * u[k - 2]
+    m = frf.arx_fit(y, u, 2, 2, 1, 0.001)
+    assert np.allclose(m.a, a, atol=1e-10) and np.allclose(m.b, b, atol=1e-10)
+
+
+def test_step1_finds_each_joints_resonances_within_3_percent(result: pipeline.Result, sagged) -> None:
+    """Acceptance: f_Z and f_P of each tested joint within 3 % of the plant's linearisation, with the
+    default noise (17-bit encoder, 2e-5 rad)."""
+    worst = 0.0
+    for j in range(1, 6):
+        r = result.frfs[j]
+        tf = joint_frf(TRUTH, sagged, j)
+        for found, true in ((r.f_Z, tf.f_Z), (r.f_P, tf.f_P)):
+            assert len(found) == len(true), (j, found, true)
+            for f, t in zip(found, true, strict=True):
+                worst = max(worst, abs(f / t - 1))
+    print(f"\nstep 1: largest deviation {100 * worst:.2f} %")
+    assert worst < 0.03
+    assert result.frfs[6].f_Z == [] and result.frfs[6].f_P == []  # damped to zeta ~ 0.33: not visible
+    jf = initial.joint_frequencies(result.frfs)
+    assert jf.source[5].startswith("no anti-resonance")
+
+
+# ----------------------------------------------------------------------------- step 2
+
+
+def test_regressor_matches_pinocchio_and_the_truth() -> None:
+    rng = np.random.default_rng(1)
+    q, qd, qdd = (rng.normal(size=(12, 6)) for _ in range(3))
+    w = rigid.regressor(q, qd, qdd)
+    wp = rigid.pinocchio_regressor(q, qd, qdd)
+    assert np.max(np.abs(w - wp)) <= 1e-12 * np.max(np.abs(w))
+    from ejcosim.model.pinocchio_reference import PinocchioArm
+
+    arm = PinocchioArm(TRUTH.pi_vector())
+    n = TRUTH.array("n_G")
+    tau = np.array(
+        [
+            arm.rnea(q[k], qd[k], qdd[k])
+            + TRUTH.array("m_M") / n**2 * qdd[k]
+            + (TRUTH.array("d_L") + TRUTH.array("d_M") / n**2) * qd[k]
+            + TRUTH.array("f_M") / n * np.sign(qd[k])
+            for k in range(12)
+        ]
+    )
+    th = np.array([rigid.truth(TRUTH)[nm] for nm in rigid.RIGID_NAMES])
+    assert np.max(np.abs(w @ th - tau.reshape(-1))) <= 1e-10 * np.max(np.abs(tau))
+
+
+def test_excitation_design_respects_its_limits(logs_dir) -> None:
+    from ejcosim.model.geometry import JOINT_LIMITS, forward_kinematics
+
+    _, _, d = logs_dir
+    from ejcosim.identification import excitation as ex
+
+    t = np.linspace(0, d.ramp + 1 / d.f0, 3000)
+    q, qd, qdd = d.trajectory(t)
+    assert np.all(np.abs(q - d.q0).max(0) <= ex.Q_MAX * 1.0001)
+    assert np.all(np.abs(qd).max(0) <= ex.QD_MAX * 1.05)  # the fade-in adds a little
+    assert np.all(np.abs(qdd).max(0) <= ex.QDD_MAX * 1.05)
+    amp = np.abs(d.a).sum(1) + np.abs(d.b).sum(1)  # the TrajectoryGenerator's own check
+    assert np.all(d.q0 - amp >= JOINT_LIMITS[:, 0]) and np.all(d.q0 + amp <= JOINT_LIMITS[:, 1])
+    assert min(forward_kinematics(x)[2] for x in q[::15]) >= ex.Z_MIN - 0.01
+    assert d.cond < 0.1 * d.cond_start and d.cond < 15
+
+
+def test_step2_recovers_well_excited_and_friction_parameters(result: pipeline.Result) -> None:
+    """Acceptance: the well-excited base parameters and the 12 friction parameters within 5 %."""
+    rr = result.rigid
+    tr = rigid.truth(TRUTH)
+    well = report.well_excited(rr)
+    inertial = [n for n in rigid.RIGID_NAMES if well[n] and not n.startswith(("FV", "FS"))]
+    assert {"ZZR1", "XXR2", "ZZR2", "MYR2", "ZZR3", "MXR3", "MYR5", "IA3", "IA5", "IA6"} <= set(inertial)
+    err = {n: abs(rr.value[n] / tr[n] - 1) for n in rigid.RIGID_NAMES if tr[n] != 0}
+    worst_i = max(err[n] for n in inertial)
+    worst_f = max(err[n] for n in rigid.RIGID_NAMES if n.startswith(("FV", "FS")))
+    print(
+        f"\nstep 2: cond {rr.cond:.2f}; well excited {len(inertial)}: {100 * worst_i:.2f} %, "
+        f"friction {100 * worst_f:.2f} %"
+    )
+    assert worst_i < 0.05 and worst_f < 0.05
+    assert rr.crosscheck < 1e-12
+    assert rr.cond < 15
+    assert all(w for n, w in well.items() if n.startswith(("FV", "FS")))
+
+
+# ----------------------------------------------------------------------------- step 3
+
+
+def test_step3_two_inertia_formulas(result: pipeline.Result) -> None:
+    ip = result.initial_paper
+    n = ip.params.array("n_G")
+    assert np.allclose(ip.J_M + ip.J_L, ip.M_ii)
+    assert np.allclose(ip.params.array("k_G"), (2 * np.pi * ip.freqs.f_Z) ** 2 * ip.J_L)
+    assert np.allclose(ip.J_M[:2], ip.M_ii[:2] * (ip.freqs.f_Z[:2] / ip.freqs.f_P[:2]) ** 2)
+    fv = np.array([result.rigid.value[f"FV{i}"] for i in range(1, 7)])
+    for f in ("d_L", "d_G"):
+        assert np.allclose(ip.params.array(f), 0.5 * fv)
+    assert np.allclose(ip.params.array("d_M") / n**2, 0.5 * fv)
+    # the refinement matches every step-1 frequency with the 6-DOF linearisation
+    ref = result.refinement
+    assert ref is not None
+    assert max(abs(a / f - 1) for _, f, _, a in ref.pairs) < 0.015
+
+
+# ----------------------------------------------------------------------------- step 4
+
+
+def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> None:
+    """The step-4 simulator with the true parameters against the FMU's velocity step (noisy
+    encoder there): within the measurement noise."""
+    lg = result.logs["step_joint2"]
+    setup = elastic.setup_from(TRUTH, lg)
+    sim = sm.Simulator(compiled=False)
+    y = sim.run(lg["theta_M"][0], lg["q_ref"] / TRUTH.array("n_G"), elastic.p_vector(TRUTH), setup.vector())
+    w = lg.omega_M()
+    rel = np.sqrt(np.mean((y[:, 1] - w[:, 1]) ** 2)) / np.sqrt(np.mean(w[:, 1] ** 2))
+    du = np.sqrt(np.mean((y[:, 6:] - lg["u"]) ** 2, axis=0))
+    print(f"\nsimulator vs FMU: theta_M2' {100 * rel:.2f} % RMS, u RMS errors {du.round(4)} V")
+    assert rel < 0.01 and du.max() < 0.05
+
+
+def test_sensitivities_match_finite_differences() -> None:
+    setup = sm.Setup(
+        TRUTH.pi_vector(),
+        TRUTH.array("n_G"),
+        TRUTH.array("e"),
+        np.full(6, 20.0),
+        np.full(6, 0.3),
+        np.full(6, 0.015),
+        np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]),
+    )
+    c, p = setup.vector(), elastic.p_vector(TRUTH)
+    n = 600
+    th_mr = np.tile(ID_POSTURE / TRUTH.array("n_G"), (n, 1))
+    th_mr[200:, 1] += 50.0 * np.arange(n - 200) * 0.00025  # a velocity step on joint 2
+    sim = sm.Simulator(compiled=False)
+    y, dy = sim.run_sens(th_mr[0], th_mr, p, c)
+    for k in (1, 7, 13, 25, 31, 37):
+        h = 1e-6 * p[k]
+        yp = sim.run(th_mr[0], th_mr, p + h * np.eye(sm.NP)[k], c)
+        ym = sim.run(th_mr[0], th_mr, p - h * np.eye(sm.NP)[k], c)
+        fd = (yp - ym) / (2 * h)
+        # (finite differences straddle the stick–slip mode switches: agreement to 1 %)
+        assert np.max(np.abs(fd - dy[:, :, k])) <= 1e-2 * np.max(np.abs(dy[:, :, k])), sm.P_NAMES[k]
+
+
+def test_compiled_and_interpreted_simulators_agree(result: pipeline.Result) -> None:
+    lg = result.logs["step_joint1"]
+    setup = elastic.setup_from(result.start, lg)
+    args = (
+        lg["theta_M"][0],
+        lg["q_ref"][:800] / TRUTH.array("n_G"),
+        elastic.p_vector(result.start),
+        setup.vector(),
+    )
+    a = sm.Simulator(compiled=True).run_sens(*args)
+    b = sm.Simulator(compiled=False).run_sens(*args)
+    assert np.allclose(a[0], b[0], rtol=1e-9, atol=1e-9) and np.allclose(a[1], b[1], rtol=1e-7, atol=1e-9)
+
+
+def test_step4_identifies_the_physical_parameters(result: pipeline.Result) -> None:
+    """Acceptance: the identifiable parameters within 10 %, M_L positive definite over the workspace,
+    the cost decreased; and the wall time."""
+    r4 = result.elastic
+    pt = elastic.p_vector(TRUTH)
+    ident = r4.rel_std <= report.IDENTIFIABLE_STD
+    err = np.abs(r4.p / pt - 1)
+    print(
+        f"\nstep 4: {ident.sum()} identifiable, worst {100 * err[ident].max():.2f} %; E_V {r4.cost0:.4g} -> "
+        f"{r4.cost:.4g} in {r4.iterations} iterations, {result.timings['step4']:.1f} s; min eig "
+        f"{r4.min_eig:.3g}"
+    )
+    named = {"k_G[1]", "k_G[2]", "k_G[3]", "m_M[1]", "m_M[2]", "ZZR2", "ZZR3"} | {
+        f"f_M[{i}]" for i in range(1, 6)
+    }
+    assert named <= {sm.P_NAMES[k] for k in np.flatnonzero(ident)}
+    assert err[ident].max() < 0.10
+    assert r4.cost < r4.cost0
+    assert r4.min_eig > 0
+    lam, _ = validate.workspace_min_eig(
+        r4.params, elastic.Consistency(elastic.workspace_postures(20000, seed=3))
+    )
+    assert lam > 0
+    # the d_M / d_L split is not identifiable from these steps (they see FV only)
+    assert not ident[sm.P_NAMES.index("d_M[4]")]
+
+
+def test_identified_set_on_the_fmus(result: pipeline.Result, tmp_path) -> None:
+    """Acceptance: the identified model's closed-loop steps match the real robot's to ≤ 2 % RMS of
+    θ̇_M (here joints 1 and 2, fitted and at another posture), the plant FMU accepts the written set,
+    and TVFB with the identified controller model is within 1 dB of TVFB with the true one."""
+    chk = report.write_report(result, tmp_path, truth=TRUTH, run_validation=False)
+    assert chk.step1_max_dev is not None and chk.step1_max_dev < 3
+    for name in (
+        "TV800_identified.ssv",
+        "report.md",
+        "fig03_frf_joint1.png",
+        "fig04_frf_joints.png",
+        "fig06_step_responses.png",
+        "fig_step2_torques.png",
+        "rigid_parameters.csv",
+    ):
+        assert (tmp_path / name).is_file(), name
+    ident = read_ssv(tmp_path / "TV800_identified.ssv")
+    assert ident.is_elastic
+    with FMU(ROOT / "fmus" / "ElasticJointRobot.fmu") as f:  # check_workspace is on: M_L PD on its grid
+        f.initialize(**validate.fmu_values(ident))
+    fit = validate.step_match(ident, joints=(1, 2))
+    cross = validate.step_match(ident, joints=(2,), velocity=-50.0, q0=report.CROSS_POSTURE)
+    worst = max(v["rel_rms"] for v in (*fit.values(), *cross.values()))
+    print(f"\nstep responses: largest {100 * worst:.3f} % RMS")
+    assert worst < 0.02
+    a = validate.tvfb_reduction(None)
+    b = validate.tvfb_reduction(validate.fmu_values(ident))
+    print(f"TVFB: {b['db_1']:+.2f} dB identified, {a['db_1']:+.2f} dB true")
+    assert abs(a["db_1"] - b["db_1"]) < 1.0 and b["db_1"] < -2.0
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def test_cli_arguments_and_errors(tmp_path, capsys) -> None:
+    p = cli.add_arguments(argparse.ArgumentParser())
+    a = p.parse_args(["--quick", "--workers", "1", "--noise-std", "0", "--out", str(tmp_path)])
+    cfg = cli.config_from(a)
+    assert cfg.workers == 1 and cfg.sensor.noise_std == 0 and cfg.step1_joints == (1, 2, 3, 5)
+    (tmp_path / "logs").mkdir()
+    lg = data.Log(
+        0.00025,
+        {"u": np.zeros((10, 6)), "theta_M": np.zeros((10, 6))},
+        {"kind": "prbs", "joint": 1, "n_G": [1] * 6, "e": [1] * 6},
+    )
+    data.write_csv(lg, tmp_path / "logs" / "prbs_joint1.csv")
+    a = p.parse_args(["--data", str(tmp_path / "logs"), "--out", str(tmp_path / "o"), "--quiet"])
+    assert cli.run(a) == 1
+    assert "excitation" in capsys.readouterr().err
+    assert math.isfinite(cfg.exc_f0)
