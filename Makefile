@@ -88,6 +88,7 @@ $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
 main: fmus
 	$(PY) -m ejcosim plant-report --out out
 	$(PY) -m ejcosim experiments --out out
+	$(PY) -m ejcosim identify --out out/identification
 
 test: fmus lint
 	$(PY) -m pytest -q tests
