@@ -24,7 +24,20 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
-__all__ = ["FMU", "FMUError", "Variable"]
+__all__ = ["FMU", "FMUError", "Variable", "scalar_names"]
+
+
+def scalar_names(variables: Mapping[str, Any] | Iterable[str], name: str) -> list[str]:
+    """Full scalar names of ``name`` among ``variables`` (FMI "structured" naming): ``[name]`` if
+    it is a scalar, ``name[1]..name[n]`` if an array, ``[]`` if there is no such variable."""
+    if name in variables:
+        return [name]
+    out = []
+    k = 1
+    while f"{name}[{k}]" in variables:
+        out.append(f"{name}[{k}]")
+        k += 1
+    return out
 
 
 class FMUError(RuntimeError):
@@ -93,13 +106,7 @@ class FMU:
 
     def names(self, name: str) -> list[str]:
         """Full scalar names of ``name``: itself if scalar, ``name[1]..name[n]`` if an array."""
-        if name in self.variables:
-            return [name]
-        out = []
-        k = 1
-        while f"{name}[{k}]" in self.variables:
-            out.append(f"{name}[{k}]")
-            k += 1
+        out = scalar_names(self.variables, name)
         if not out:
             raise KeyError(f"{self.path.name}: no variable named {name!r}")
         return out

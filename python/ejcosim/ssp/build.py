@@ -38,6 +38,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..fmu import scalar_names
 from ..master import CLOSED_LOOP_CONNECTIONS, ROOT, STEP
 from .archive import read_ssp, write_ssp
 from .check import ModelInfo, check_ssp, model_info
@@ -102,15 +103,10 @@ CP_PARAMETERS = ("mode", "t_start", "square_side", "square_centre", "square_angl
 def _scalars(model: ModelInfo, names: tuple[str, ...]) -> list[str]:
     out = []
     for n in names:
-        if n in model.variables:
-            out.append(n)
-        else:
-            k = 1
-            while f"{n}[{k}]" in model.variables:
-                out.append(f"{n}[{k}]")
-                k += 1
-            if k == 1:
-                raise KeyError(f"{model.source}: no variable {n!r}")
+        found = scalar_names(model.variables, n)
+        if not found:
+            raise KeyError(f"{model.source}: no variable {n!r}")
+        out += found
     return out
 
 

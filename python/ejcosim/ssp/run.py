@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..fmu import scalar_names
 from ..master import STEP, Connection, Master
 from .archive import SSP, read_ssp
 from .check import ModelInfo, check_parameters, check_ssp, suggest
@@ -43,11 +44,7 @@ def expand_values(model: ModelInfo, values: Mapping[str, Any], label: str, compo
         if name in model.variables:
             names, vals = [name], [value]
         else:
-            names = []
-            k = 1
-            while f"{name}[{k}]" in model.variables:
-                names.append(f"{name}[{k}]")
-                k += 1
+            names = scalar_names(model.variables, name)
             if not names:
                 raise SSPError(f"{label}: Parameter {name!r}: {component} has no variable of that name"
                                f"{suggest(name, model.variables)}")
