@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -23,6 +25,37 @@ def fmu_path(model: str) -> Path:
     if not p.is_file():
         pytest.fail(f"{p} is missing: run `make fmus` first")
     return p
+
+
+#: True under CI (``CI=true``): optional tools are then required, so CI cannot silently skip them.
+IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def require_tool(command: str, install: str) -> str:
+    """Path of the executable ``command``. If it is missing, the test is skipped with the reason
+    and the install command ``install`` — except under CI (``CI=true``, where ``.ci/run`` installs
+    it), where the test fails instead."""
+    path = shutil.which(command)
+    if path:
+        return path
+    why = f"{command} not found: install it with `{install}`"
+    if IN_CI:
+        pytest.fail(f"{why} (required under CI=true; .ci/run installs it)")
+    pytest.skip(why)
+
+
+def require_module(module: str, install: str) -> object:
+    """The imported Python module ``module``; skipped locally (failed under CI) with the install
+    command ``install`` if it cannot be imported."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except Exception as e:  # noqa: BLE001 - an import error and a missing shared library alike
+        why = f"Python module {module} not importable ({e}): install it with `{install}`"
+        if IN_CI:
+            pytest.fail(f"{why} (required under CI=true; .ci/run installs it)")
+        pytest.skip(why)
 
 
 @pytest.fixture(params=MODELS)

@@ -1,0 +1,79 @@
+"""Where ejcosim finds its FMUs, SSP sources and caches — the one place that knows the layout.
+
+Resolution order for each location: an explicit argument (a command-line option), then an
+environment variable, then the source checkout the package runs from (if it runs from one).
+
+- built FMUs (``*.fmu``): ``fmu_dir(path)``, ``$EJCOSIM_FMU_DIR``, ``<checkout>/fmus``;
+- SSP sources (``*.ssd``, ``parameters/*.ssv``): ``ssp_dir(path)``, ``$EJCOSIM_SSP_DIR``,
+  ``<checkout>/ssp``;
+- caches (compiled simulators, …): ``cache_dir(path)``, ``$EJCOSIM_CACHE_DIR``,
+  ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim`` (never the checkout).
+
+An installed package (``pip install .``) outside a checkout has no checkout default: it needs
+the option or the environment variable, and says so in the error.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["PathsError", "cache_dir", "checkout_root", "fmu_dir", "fmu_path", "ssp_dir"]
+
+
+class PathsError(FileNotFoundError):
+    """A location ejcosim needs could not be found; the message says how to give it."""
+
+
+def checkout_root() -> Path | None:
+    """The source checkout this package runs from (the folder holding ``Makefile`` and
+    ``fmu_src/``), or None for an installed copy."""
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "fmu_src").is_dir() and (root / "Makefile").is_file() else None
+
+
+def _resolve(path: str | os.PathLike[str] | None, env: str, sub: str, what: str) -> Path:
+    """Argument, then environment variable ``env``, then ``<checkout>/sub``."""
+    if path is not None:
+        return Path(path)
+    if os.environ.get(env):
+        return Path(os.environ[env])
+    root = checkout_root()
+    if root is None:
+        raise PathsError(f"no {what}: ejcosim is not running from a source checkout; give the folder with "
+                         f"the command's option or the environment variable {env}")
+    return root / sub
+
+
+def fmu_dir(path: str | os.PathLike[str] | None = None) -> Path:
+    """Folder of the built FMUs: ``path``, else ``$EJCOSIM_FMU_DIR``, else ``<checkout>/fmus``."""
+    return _resolve(path, "EJCOSIM_FMU_DIR", "fmus", "FMU folder")
+
+
+def fmu_path(model: str, path: str | os.PathLike[str] | None = None) -> Path:
+    """The ``.fmu`` of ``model`` (its modelIdentifier) in :func:`fmu_dir`; raises
+    :class:`PathsError` naming the file and how to build it if it is missing."""
+    p = fmu_dir(path) / f"{model}.fmu"
+    if not p.is_file():
+        raise PathsError(f"{p}: no such FMU (build it with `make fmus`, or point --fmu-dir / "
+                         f"EJCOSIM_FMU_DIR at the folder that holds {model}.fmu)")
+    return p
+
+
+def ssp_dir(path: str | os.PathLike[str] | None = None) -> Path:
+    """Folder of the SSP sources: ``path``, else ``$EJCOSIM_SSP_DIR``, else ``<checkout>/ssp``."""
+    return _resolve(path, "EJCOSIM_SSP_DIR", "ssp", "SSP folder")
+
+
+def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
+    """Folder for caches (created): ``path``, else ``$EJCOSIM_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/ejcosim``, else ``~/.cache/ejcosim``. Never inside the checkout."""
+    if path is not None:
+        d = Path(path)
+    elif os.environ.get("EJCOSIM_CACHE_DIR"):
+        d = Path(os.environ["EJCOSIM_CACHE_DIR"])
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        d = Path(base) / "ejcosim"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
