@@ -1,4 +1,4 @@
-"""Shared fixtures: paths of the repository, the shared reference data and the built FMUs."""
+"""Shared fixtures: paths of the repository, its reference data (docs/reference) and the built FMUs."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
+#: The paper's transcribed tables and the independent test vectors (inside the repository).
+REFERENCE = ROOT / "docs" / "reference"
 FMUS = ROOT / "fmus"
 BUILD = ROOT / "build"
 sys.path.insert(0, str(ROOT / "python"))

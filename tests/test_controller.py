@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SHARED, fmu_path
+from conftest import REFERENCE, fmu_path
 from ejcosim.controller_model import (
     REF_NAMES,
     closed_loop,
@@ -488,7 +488,7 @@ def test_feedforward_carries_the_move(move_runs) -> None:
 
 
 def _paper_set(which: str) -> dict[str, object]:
-    t3 = table3(load_paper_tables(SHARED / "reference" / "tv800_params.json"), which)
+    t3 = table3(load_paper_tables(REFERENCE / "tv800_params.json"), which)
     values: dict[str, object] = dict(t3.pi)
     for key in ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M"):
         values[key] = t3.array(key)

@@ -9,21 +9,16 @@ indefinite at the identification posture. Run with ``-s`` to see the frequency t
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
-sys.path.insert(0, str(ROOT / "python"))
-
-from ejcosim.model import nominal_fit as nf  # noqa: E402
-from ejcosim.model import paramsets as ps  # noqa: E402
-from ejcosim.model.parameters import ALL_BASE_NAMES  # noqa: E402
-from ejcosim.model.resonances import (  # noqa: E402
+from conftest import REFERENCE, ROOT
+from ejcosim.model import nominal_fit as nf
+from ejcosim.model import paramsets as ps
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.resonances import (
     ID_POSTURE,
     PAPER_FREQUENCIES,
     joint_frequencies,
@@ -35,7 +30,7 @@ from ejcosim.model.resonances import (  # noqa: E402
 SSV_DIR = ROOT / "ssp" / "parameters"
 NOMINAL = SSV_DIR / "TV800_nominal.ssv"
 HEADER = ROOT / "fmu_src" / "robot_model" / "nominal_parameters.h"
-TABLES = ps.load_paper_tables(SHARED / "reference" / "tv800_params.json")
+TABLES = ps.load_paper_tables(REFERENCE / "tv800_params.json")
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import SHARED
+from conftest import REFERENCE
 from ejcosim.fmu import FMU, FMUError
 from ejcosim.model.parameters import ALL_BASE_NAMES
 from ejcosim.model.pinocchio_reference import PinocchioArm
@@ -222,7 +222,7 @@ def test_substep_convergence_4_vs_16(plant_path) -> None:
 
 
 def _paper_set(name: str) -> dict[str, float]:
-    P = json.loads((SHARED / "reference" / "tv800_params.json").read_text())
+    P = json.loads((REFERENCE / "tv800_params.json").read_text())
     T3 = P["table3_elastic_joint_parameters"]
     values: dict[str, float] = dict(T3[f"link_base_{name}"])
     for key in ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M"):

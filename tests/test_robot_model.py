@@ -2,9 +2,9 @@
 
 The C library (robot_model.c + the generated tv800_dynamics_gen.c) is compiled once per session
 with the FMU's strict flags and called through ctypes; it is checked against the independent
-pinocchio model (:class:`ejcosim.model.pinocchio_reference.PinocchioArm`), the shared reference
-vectors, finite differences, and the CasADi functions it was generated from. Also: byte-identical
-regeneration, no writable data in the objects, and the cost of ``rm_dynamics``.
+pinocchio model (:class:`ejcosim.model.pinocchio_reference.PinocchioArm`), the reference
+vectors (docs/reference), finite differences, and the CasADi functions it was generated from.
+Also: byte-identical regeneration, no writable data in the objects, and the cost of ``rm_dynamics``.
 """
 
 from __future__ import annotations
@@ -19,13 +19,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import REFERENCE, ROOT
 from ejcosim.model import codegen, symbolic
 from ejcosim.model.geometry import BASE_HEIGHT, FLANGE_TCP, GRAVITY, JOINT_LIMITS
 from ejcosim.model.parameters import BASE_NAMES, NPI, base_vector
 from ejcosim.model.pinocchio_reference import PinocchioArm, build_model
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
 SRC = ROOT / "fmu_src" / "robot_model"
 
 CC = shutil.which("gcc")
@@ -150,7 +149,7 @@ def cmodel(build: dict[str, Path]) -> CModel:
 
 
 def _params() -> dict:
-    return json.loads((SHARED / "reference" / "tv800_params.json").read_text())
+    return json.loads((REFERENCE / "tv800_params.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -294,14 +293,14 @@ def test_tip_velocity_acceleration(cmodel: CModel, states: States) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# (b) the shared reference vectors
+# (b) the reference vectors (docs/reference/tv800_test_vectors.json)
 # ---------------------------------------------------------------------------------------------
 
 
 def test_reference_vectors(cmodel: CModel) -> None:
     """Table 3 'before' (link only) and Table 1 (rigid, with motor inertias IA3..IA6 on the
     diagonal): M, c, g and the flange tip position at the six reference postures."""
-    ref = json.loads((SHARED / "reference" / "tv800_test_vectors.json").read_text())
+    ref = json.loads((REFERENCE / "tv800_test_vectors.json").read_text())
     params = _params()
     pi3 = base_vector(params["table3_elastic_joint_parameters"]["link_base_before"])
     t1 = params["table1_rigid_base_parameters"]

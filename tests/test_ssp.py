@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import FMUS, ROOT, SHARED
+from conftest import FMUS, REFERENCE, ROOT
 from ejcosim import experiments as ex
 from ejcosim.cli import main as cli_main
 from ejcosim.master import CLOSED_LOOP_CONNECTIONS, default_system
@@ -104,7 +104,7 @@ def test_connectors_and_connections_are_those_of_the_fmus() -> None:
 
 
 def test_table2_set_is_the_paper_and_the_controller_defaults() -> None:
-    t2 = json.loads((SHARED / "reference" / "tv800_params.json").read_text())["table2_system_control"]
+    t2 = json.loads((REFERENCE / "tv800_params.json").read_text())["table2_system_control"]
     ps = read_ssv(ROOT / "ssp" / "parameters" / "Table2_controller.ssv")
     v = ps.values()
     for var, key in (("k_PP", "k_PP_per_s"), ("k_FV", "k_FV"), ("t_IV", "t_IV_s"), ("k_PV", "k_PV"),

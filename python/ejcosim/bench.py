@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import paths
 from .fmu import FMU
+from .names import EJR, MC, TG
 
-ROOT = Path(__file__).resolve().parents[2]
 H = 0.00025
 
 
@@ -119,19 +120,19 @@ def instructions_per_step(model: str) -> float | None:
 
     if not (shutil.which("gcc") and shutil.which("valgrind")):
         return None
-    src = ROOT / "fmu_src"
+    src = paths.source_path("fmu_src")
     files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
              *sorted((src / model).glob("*.c"))]
     files = [f for f in files if f.name != "gen_model_description.c"]
-    flags = re.search(r"^CFLAGS_FMU := (.*)$", (ROOT / "Makefile").read_text(), re.M)
+    flags = re.search(r"^CFLAGS_FMU := (.*)$", paths.source_path("Makefile").read_text(), re.M)
     cflags = [f for f in (flags.group(1).split() if flags else ["-O2"]) if not f.startswith(("$", "-W"))]
     with tempfile.TemporaryDirectory() as d:
         exe = Path(d) / "bench_step"
         inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}",
-               f"-I{src / 'robot_model'}", f"-I{src / model}", f"-I{ROOT / 'build' / model}"]
+               f"-I{src / 'robot_model'}", f"-I{src / model}", f"-I{paths.source_path('build', model)}"]
         opts = [f for f in cflags if f not in ("-fPIC", "-fvisibility=hidden")]
-        subprocess.run(["gcc", *opts, *inc, "-o", str(exe), str(ROOT / "tests" / "c" / "bench_step.c"),
-                        *map(str, files), "-lm"], check=True)
+        driver = paths.source_path("tests", "c", "bench_step.c")
+        subprocess.run(["gcc", *opts, *inc, "-o", str(exe), str(driver), *map(str, files), "-lm"], check=True)
         counts = []
         for n in (2000, 4000):
             out = Path(d) / f"cg.{n}"
@@ -178,8 +179,7 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 def main() -> int:
     """Run the benchmarks and print their figures."""
-    fmus = ROOT / "fmus"
-    plant = fmus / "ElasticJointRobot.fmu"
+    plant = paths.fmu_path(EJR)
     c = plant_step_cost(plant)
     print(f"ElasticJointRobot: {c['net_us']:.2f} µs per 0.25 ms step at n_substeps = {c['n_substeps']} "
           f"(gross {c['gross_us']:.2f} µs incl. {c['overhead_us']:.2f} µs for the two calls); "
@@ -187,14 +187,14 @@ def main() -> int:
     r = open_loop_run(plant)
     print(f"ElasticJointRobot: 10 s open-loop run through fmpy: {r['wall_s']:.2f} s wall, "
           f"real-time factor {r['rtf']:.1f}x")
-    ctrl = _step_cost(fmus / "MotionController.fmu", {}, outputs=False)
+    ctrl = _step_cost(paths.fmu_path(MC), {}, outputs=False)
     print(f"MotionController: {ctrl:.2f} µs per 0.25 ms step (one sample; outputs written by the sample); "
           f"target <= 10 µs")
-    ptp = _step_cost(fmus / "TrajectoryGenerator.fmu", {}, outputs=True)
-    cp = _step_cost(fmus / "TrajectoryGenerator.fmu", {"mode": 2}, outputs=True)
+    ptp = _step_cost(paths.fmu_path(TG), {}, outputs=True)
+    cp = _step_cost(paths.fmu_path(TG), {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
           f"outputs included")
-    for model in ("ElasticJointRobot", "MotionController", "TrajectoryGenerator"):
+    for model in (EJR, MC, TG):
         ins = instructions_per_step(model)
         if ins is not None:
             print(f"{model}: {ins:,.0f} instructions per step (callgrind, step + set inputs + get outputs)")

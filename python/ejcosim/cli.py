@@ -7,7 +7,10 @@ import csv
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from . import paths
+from .cli_args import set_options
+from .errors import EjcosimError
+from .names import EJR
 
 
 def plant_report(out: Path, fmu: Path) -> int:
@@ -56,42 +59,17 @@ def plant_report(out: Path, fmu: Path) -> int:
     return 0
 
 
-def parse_assignment(text: str) -> tuple[str, str, object]:
-    """``Component.variable=value`` → (component, variable, value); value: bool, int, float or a
-    comma-separated list of numbers (for an array variable)."""
-    lhs, sep, rhs = text.partition("=")
-    comp, dot, var = lhs.partition(".")
-    if not sep or not dot or not comp or not var:
-        raise ValueError(f"--set {text!r}: expected Component.variable=value")
-    def one(v: str) -> object:
-        low = v.strip().lower()
-        if low in ("true", "false"):
-            return low == "true"
-        try:
-            return int(v)
-        except ValueError:
-            try:
-                return float(v)
-            except ValueError:
-                raise ValueError(f"--set {text!r}: {v!r} is not a number or true/false") from None
-    parts = rhs.split(",")
-    return comp, var, one(parts[0]) if len(parts) == 1 else [one(v) for v in parts]
-
-
 def simulate_command(a: argparse.Namespace) -> int:
     """Run the closed loop with the fmpy master and write the chosen outputs as CSV."""
-    from .master import MasterError, default_system, write_csv
+    from .master import default_system, write_csv
 
-    params: dict[str, dict[str, object]] = {}
-    for text in a.set or []:
-        comp, var, value = parse_assignment(text)
-        params.setdefault(comp, {})[var] = value
+    params = set_options(a.set)
     outputs = a.output or ["ElasticJointRobot.p_tip", "ElasticJointRobot.theta_M", "MotionController.u"]
     try:
         stop = a.stop_time if a.stop_time is not None else 4.0
         result = default_system(a.fmu_dir, a.algorithm).run(stop, params, outputs,
                                                             progress=a.progress)
-    except MasterError as e:
+    except EjcosimError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     path = write_csv(result, a.csv)
@@ -108,8 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("plant-report", help="plant resonances at the identification posture vs the paper")
     r.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
-    r.add_argument("--fmu", type=Path, default=ROOT / "fmus" / "ElasticJointRobot.fmu",
-                   help="the plant FMU (default: fmus/ElasticJointRobot.fmu)")
+    r.add_argument("--fmu", type=Path, default=None,
+                   help="the plant FMU (default: ElasticJointRobot.fmu in fmus/ or $EJCOSIM_FMU_DIR)")
     e = sub.add_parser("experiments", help="run the paper's experiments: figures, CSV and summary.md")
     e.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     e.add_argument("--only", action="append", choices=["step", "ptp", "cp"],
@@ -130,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     identify_cli.add_arguments(sub.add_parser("identify", help=identify_cli.HELP))
     a = p.parse_args(argv)
     if a.command == "plant-report":
-        return plant_report(a.out, a.fmu)
+        return plant_report(a.out, a.fmu or paths.fmu_path(EJR))
     if a.command == "experiments":
         from .experiments import run_all
 

@@ -8,16 +8,17 @@ state theirs (µm, mm, dB, s).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from fmpy import read_model_description
 
-from .master import ROOT, default_system
-
-TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
+from . import paths
+from .master import default_system
+from .names import EJR, MC, TG
+from .results import Run, column  # noqa: F401 - re-exported: experiments.Run, experiments.column
 
 #: Signals recorded in every closed-loop run.
 OUTPUTS = (
@@ -31,33 +32,13 @@ OUTPUTS = (
 
 def defaults(model: str, fmu_dir: Path | None = None) -> dict[str, float]:
     """Start values (= compiled defaults) of a built FMU's parameters, by scalar name."""
-    md = read_model_description(str((fmu_dir or ROOT / "fmus") / f"{model}.fmu"))
+    md = read_model_description(str(paths.fmu_path(model, fmu_dir)))
     out: dict[str, float] = {}
     for v in md.modelVariables:
         if v.causality == "parameter" and v.start is not None:
             out[v.name] = float(v.start) if v.type == "Real" else (
                 v.start in ("true", "1", True) if v.type == "Boolean" else int(v.start))
     return out
-
-
-def column(result: np.ndarray, name: str) -> np.ndarray:
-    """An array signal ``Comp.var`` of a result as (time, elements), or a scalar one as (time,)."""
-    if name in result.dtype.names:
-        return result[name]
-    cols = [n for n in result.dtype.names if n.startswith(name + "[")]
-    if not cols:
-        raise KeyError(f"{name} was not recorded")
-    return np.column_stack([result[c] for c in cols])
-
-
-@dataclass
-class Run:
-    """One closed-loop run: its settings, the result array and derived figures."""
-
-    label: str  #: legend label
-    parameters: dict[str, dict[str, Any]]  #: component → parameter overrides
-    result: np.ndarray  #: structured result array (time + OUTPUTS)
-    metrics: dict[str, float] = field(default_factory=dict)  #: figures of merit
 
 
 def run_closed_loop(stop_time: float, parameters: Mapping[str, Mapping[str, Any]], label: str = "",
@@ -75,7 +56,7 @@ def deflected_start(q: np.ndarray) -> np.ndarray:
     from .model.paramsets import read_ssv
     from .model.pinocchio_reference import PinocchioArm
 
-    p = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+    p = read_ssv(paths.parameter_set("TV800_nominal"))
     return np.asarray(q) + PinocchioArm(p.pi_vector()).gravity(np.asarray(q)) / p.array("k_G")
 
 
@@ -210,7 +191,7 @@ def initial_posture(tg_parameters: Mapping[str, Any]) -> np.ndarray:
     initialization mode: the plant's and controller's q0 for a run that starts on the path."""
     from .fmu import FMU
 
-    with FMU(ROOT / "fmus" / f"{TG}.fmu") as f:
+    with FMU(paths.fmu_path(TG)) as f:
         f._call("fmi2SetupExperiment", f.slave.setupExperiment, None, 0.0)
         if tg_parameters:
             f.set(dict(tg_parameters))
@@ -388,7 +369,7 @@ def _ptp(out: Path, say: Any, summary: dict[str, Any]) -> None:
     summary["ptp_deflection"] = {k: r.metrics for k, r in ptp_dc.items()}
 
     say("linearised closed loop and TVFB tuning ...")
-    plant = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
+    plant = read_ssv(paths.parameter_set("TV800_nominal"))
     q = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
     g = Gains()
     m0, m1 = track_mode(plant, plant, q, g)

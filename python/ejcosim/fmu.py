@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -23,6 +24,8 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+
+from .errors import EjcosimError
 
 __all__ = ["FMU", "FMUError", "Variable", "scalar_names"]
 
@@ -40,7 +43,7 @@ def scalar_names(variables: Mapping[str, Any] | Iterable[str], name: str) -> lis
     return out
 
 
-class FMUError(RuntimeError):
+class FMUError(EjcosimError, RuntimeError):
     """An FMI call failed; the message names the instance, the call and the FMU's log message."""
 
 
@@ -118,13 +121,15 @@ class FMU:
         return [self.variables[n].vr for name in names for n in self.names(name)]
 
     def _call(self, what: str, fn: Any, *args: Any) -> Any:
-        """Run an fmpy call, turning failures into :class:`FMUError` with the FMU's last message."""
+        """Run an fmpy call; a failed FMI call (fmpy's :class:`FMICallException`: status error or
+        fatal) becomes an :class:`FMUError` with the FMU's messages, caused by fmpy's exception.
+        Anything else (a wrong argument, a bug) propagates unchanged."""
         before = len(self.messages)
         try:
             return fn(*args)
-        except Exception as exc:
+        except FMICallException as exc:
             msgs = "; ".join(m for _, m in self.messages[before:]) or str(exc)
-            raise FMUError(f"{self.name}: {what} failed: {msgs}") from None
+            raise FMUError(f"{self.name}: {what} failed: {msgs}") from exc
 
     # ------------------------------------------------------------------ values
 

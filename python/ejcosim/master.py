@@ -36,16 +36,18 @@ from typing import Any
 
 import numpy as np
 
+from . import paths
+from .errors import EjcosimError
 from .fmu import FMU, FMUError
+from .names import COMPONENTS, EJR, MC, TG
 
-__all__ = ["Connection", "Master", "MasterError", "ROOT", "default_system", "simulate"]
+__all__ = ["Connection", "Master", "MasterError", "default_system", "simulate"]
 
-ROOT = Path(__file__).resolve().parents[2]
 #: The paper's control period and the default communication step (s).
 STEP = 0.00025
 
 
-class MasterError(RuntimeError):
+class MasterError(EjcosimError, RuntimeError):
     """A co-simulation failed: the message names the component, the FMI call and the time."""
 
 
@@ -401,18 +403,16 @@ def write_csv(result: np.ndarray, path: str | Path) -> Path:
 
 #: The closed loop of SPEC 7: trajectory → controller → plant, plant → controller.
 CLOSED_LOOP_CONNECTIONS: tuple[Connection, ...] = tuple(
-    [Connection("TrajectoryGenerator", v, "MotionController", v)
-     for v in ("q_ref", "qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")]
-    + [Connection("MotionController", "u", "ElasticJointRobot", "u"),
-       Connection("ElasticJointRobot", "theta_M", "MotionController", "theta_M")]
+    [Connection(TG, v, MC, v) for v in ("q_ref", "qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")]
+    + [Connection(MC, "u", EJR, "u"), Connection(EJR, "theta_M", MC, "theta_M")]
 )
 
 
 def default_system(fmu_dir: str | Path | None = None, algorithm: str = "gauss-seidel",
                    clock: str = "float") -> Master:
-    """The paper's closed loop from the built FMUs (default folder: ``fmus/`` of the repository)."""
-    d = Path(fmu_dir) if fmu_dir else ROOT / "fmus"
-    comps = {n: d / f"{n}.fmu" for n in ("TrajectoryGenerator", "MotionController", "ElasticJointRobot")}
+    """The paper's closed loop from the built FMUs in :func:`ejcosim.paths.fmu_dir` (``fmu_dir``,
+    else ``$EJCOSIM_FMU_DIR``, else the checkout's ``fmus/``)."""
+    comps = {n: paths.fmu_path(n, fmu_dir) for n in COMPONENTS}
     return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm, clock=clock)
 
 

@@ -7,7 +7,11 @@ environment variable, then the source checkout the package runs from (if it runs
 - SSP sources (``*.ssd``, ``parameters/*.ssv``): ``ssp_dir(path)``, ``$EJCOSIM_SSP_DIR``,
   ``<checkout>/ssp``;
 - caches (compiled simulators, …): ``cache_dir(path)``, ``$EJCOSIM_CACHE_DIR``,
-  ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim`` (never the checkout).
+  ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim`` (never the checkout);
+- the paper's transcribed tables and test vectors (``tv800_params.json``, …):
+  ``reference_dir(path)``, ``$EJCOSIM_REFERENCE_DIR``, ``<checkout>/docs/reference``;
+- sources that only a checkout has (``fmu_src/``, ``Makefile``, ``tests/c``), for the build
+  tools (code generation, benchmarks): ``source_path(*parts)``, which refuses outside a checkout.
 
 An installed package (``pip install .``) outside a checkout has no checkout default: it needs
 the option or the environment variable, and says so in the error.
@@ -18,10 +22,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["PathsError", "cache_dir", "checkout_root", "fmu_dir", "fmu_path", "ssp_dir"]
+from .errors import EjcosimError
+
+__all__ = ["PathsError", "cache_dir", "checkout_root", "fmu_dir", "fmu_path", "parameter_set",
+           "reference_dir", "source_path", "ssp_dir"]
 
 
-class PathsError(FileNotFoundError):
+class PathsError(EjcosimError, FileNotFoundError):
     """A location ejcosim needs could not be found; the message says how to give it."""
 
 
@@ -65,6 +72,16 @@ def ssp_dir(path: str | os.PathLike[str] | None = None) -> Path:
     return _resolve(path, "EJCOSIM_SSP_DIR", "ssp", "SSP folder")
 
 
+def parameter_set(name: str, path: str | os.PathLike[str] | None = None) -> Path:
+    """The parameter set ``<ssp_dir>/parameters/<name>.ssv`` (e.g. ``"TV800_nominal"``); raises
+    :class:`PathsError` naming the file if it is missing."""
+    p = ssp_dir(path) / "parameters" / f"{name}.ssv"
+    if not p.is_file():
+        raise PathsError(f"{p}: no such parameter set (point EJCOSIM_SSP_DIR at the folder that holds "
+                         "parameters/)")
+    return p
+
+
 def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
     """Folder for caches (created): ``path``, else ``$EJCOSIM_CACHE_DIR``, else
     ``$XDG_CACHE_HOME/ejcosim``, else ``~/.cache/ejcosim``. Never inside the checkout."""
@@ -77,3 +94,21 @@ def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
         d = Path(base) / "ejcosim"
     d.mkdir(parents=True, exist_ok=True)
     return d
+
+
+def reference_dir(path: str | os.PathLike[str] | None = None) -> Path:
+    """Folder of the paper's transcribed tables (``tv800_params.json``) and the independent test
+    vectors (``tv800_test_vectors.json``): ``path``, else ``$EJCOSIM_REFERENCE_DIR``, else
+    ``<checkout>/docs/reference``."""
+    return _resolve(path, "EJCOSIM_REFERENCE_DIR", "docs/reference", "reference-data folder")
+
+
+def source_path(*parts: str) -> Path:
+    """``<checkout>/parts…``: a file or folder only a source checkout holds (``fmu_src``,
+    ``Makefile``, ``tests/c``, ``ssp/parameters``), for the build tools; raises
+    :class:`PathsError` when the package does not run from a checkout."""
+    root = checkout_root()
+    if root is None:
+        raise PathsError(f"{'/'.join(parts)}: this command works on the source checkout (code generation, "
+                         "builds, benchmarks); run it from a clone of the repository")
+    return root.joinpath(*parts)

@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .experiments import EJR, MC, TG, Run, column  # noqa: E402
+from .names import EJR, MC, TG  # noqa: E402
+from .results import Run, column  # noqa: E402
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from .errors import EjcosimError
 from .model.geometry import BASE_HEIGHT, FLANGE_TCP, KK_TABLE, kk_transform
 
 __all__ = ["IKError", "tool_down_rotation", "inverse_kinematics", "frames", "square_corners"]
@@ -35,7 +36,7 @@ L_FOREARM = math.hypot(A3, R4)
 BETA = math.atan2(A3, R4)
 
 
-class IKError(ValueError):
+class IKError(EjcosimError, ValueError):
     """The target cannot be reached (or only at a singularity) in the requested configuration."""
 
 

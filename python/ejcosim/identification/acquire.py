@@ -27,13 +27,15 @@ from typing import Any
 import numpy as np
 import scipy.signal as sig
 
+from .. import paths
 from ..fmu import FMU
-from ..master import ROOT, default_system
+from ..master import default_system
+from ..model.geometry import N_G as _N_G
 from ..model.resonances import ID_POSTURE
+from ..names import EJR, MC, TG
 from .data import NJ, Log
 
 TS = 0.00025  #: control period of the robot (s)
-TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
 
 #: Table 2 servo gains (the controller's defaults), recorded with every closed-loop log.
 SERVO_DEFAULTS: dict[str, Any] = {
@@ -44,7 +46,7 @@ SERVO_DEFAULTS: dict[str, Any] = {
     "lpf5_fc": 100.0,
 }
 #: Gear ratios and torque coefficients (Table 2): drive data, known to the pipeline.
-N_G = (1 / 121.5, 1 / 120.0, 1 / 100.0, 1 / 82.1667, 1 / 59.5, 1 / 50.0)
+N_G = tuple(float(n) for n in _N_G)
 E = (0.318, 0.318, 0.283, 0.226, 0.226, 0.219)
 
 
@@ -67,7 +69,8 @@ class Sensor:
 
 
 def fmu_path(name: str = EJR, fmu_dir: str | Path | None = None) -> Path:
-    return Path(fmu_dir or ROOT / "fmus") / f"{name}.fmu"
+    """The ``.fmu`` of component ``name`` (:func:`ejcosim.paths.fmu_path`)."""
+    return paths.fmu_path(name, fmu_dir)
 
 
 def prbs(n: int, clock: int, amplitude: float, order: int = 15, seed: int = 1) -> np.ndarray:

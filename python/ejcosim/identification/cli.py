@@ -26,8 +26,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from .. import paths
+
 HELP = "identify the robot's parameters from motor-side data (the paper's four steps)"
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -156,14 +157,14 @@ def run(a: argparse.Namespace) -> int:
                 print("error: --acquire-only runs the FMU; it takes no --data", file=sys.stderr)
                 return 2
             logs, _ = pipeline.acquire_logs(cfg, say)
-            paths = pipeline.save_logs(logs, a.out / "logs")
-            print(f"wrote {len(paths)} logs to {a.out / 'logs'}")
+            written = pipeline.save_logs(logs, a.out / "logs")
+            print(f"wrote {len(written)} logs to {a.out / 'logs'}")
             return 0
         res = pipeline.run(cfg, say)
         if a.save_logs:
             pipeline.save_logs(res.logs, a.out / "logs")
         truth_path = a.truth or (
-            ROOT / "ssp" / "parameters" / "TV800_nominal.ssv" if a.data is None else None
+            paths.parameter_set("TV800_nominal") if a.data is None else None
         )
         truth = read_ssv(truth_path) if truth_path else None
         chk = report.write_report(res, a.out, truth=truth, run_validation=not a.no_validate, progress=say)

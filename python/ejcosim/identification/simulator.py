@@ -49,6 +49,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .. import paths
 from ..model import symbolic
 from ..model.geometry import GRAVITY, NJ
 from ..model.parameters import ALL_BASE_NAMES, NPI
@@ -306,19 +307,9 @@ _CACHE_LOCK = threading.Lock()
 
 
 def cache_dir() -> Path:
-    """Where compiled simulators are kept: ``$EJCOSIM_CACHE``, else the repository's ``build/``
-    (``build/ejcosim-cache``, next to the other build products) when run from a checkout, else
-    ``~/.cache/ejcosim``."""
-    env = os.environ.get("EJCOSIM_CACHE")
-    root = Path(__file__).resolve().parents[3]
-    if env:
-        d = Path(env)
-    elif (root / "Makefile").is_file() and os.access(root, os.W_OK):
-        d = root / "build" / "ejcosim-cache"
-    else:
-        d = Path.home() / ".cache" / "ejcosim"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    """Where compiled simulators are kept: :func:`ejcosim.paths.cache_dir` (``$EJCOSIM_CACHE_DIR``,
+    else the user cache folder ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim``)."""
+    return paths.cache_dir()
 
 
 def _source_key(n_sub: int, flags: str) -> str:

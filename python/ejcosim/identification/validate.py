@@ -21,10 +21,9 @@ import numpy as np
 
 from ..model.parameters import ALL_BASE_NAMES
 from ..model.paramsets import PlantParameters
+from ..names import MC
 from . import acquire
 from .elastic import Consistency
-
-MC, EJR = "MotionController", "ElasticJointRobot"
 
 
 def fmu_values(p: PlantParameters) -> dict[str, Any]:

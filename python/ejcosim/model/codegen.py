@@ -34,6 +34,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from .. import paths
 from .symbolic import functions
 
 #: Base name of the generated files (``.c`` and ``.h``); also CasADi's internal-symbol prefix.
@@ -86,7 +87,7 @@ _FUNC_DEF = re.compile(
 
 
 def _default_outdir() -> Path:
-    return Path(__file__).resolve().parents[3] / "fmu_src" / "robot_model"
+    return paths.source_path("fmu_src", "robot_model")
 
 
 def _void_unused_parameters(code: str) -> str:

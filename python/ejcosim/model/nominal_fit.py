@@ -88,8 +88,7 @@ from .resonances import (
 )
 
 ROOT: Path = Path(__file__).resolve().parents[3]
-SHARED: Path = ROOT.parent / "shared"
-PARAMS_JSON: Path = SHARED / "reference" / "tv800_params.json"
+PARAMS_JSON: Path = ROOT / "docs" / "reference" / "tv800_params.json"
 SSV_DIR: Path = ROOT / "ssp" / "parameters"
 NOMINAL_SSV: Path = SSV_DIR / "TV800_nominal.ssv"
 REPORT_MD: Path = SSV_DIR / "TV800_nominal.md"

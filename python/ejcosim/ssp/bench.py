@@ -7,7 +7,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..master import ROOT
+from .. import paths
 
 STOP = 10.0
 
@@ -27,7 +27,7 @@ def main(ssp: Path | None = None) -> int:
     from .cosim import available, libcosim_version, run_libcosim
     from .run import run_ssp
 
-    path = Path(ssp or ROOT / "ssp" / "PTP.ssp")
+    path = Path(ssp or paths.ssp_dir() / "PTP.ssp")
     if not path.is_file():
         print(f"{path} is missing: run `make ssp`")
         return 1

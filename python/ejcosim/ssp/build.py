@@ -38,8 +38,10 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import paths
 from ..fmu import scalar_names
-from ..master import CLOSED_LOOP_CONNECTIONS, ROOT, STEP
+from ..master import CLOSED_LOOP_CONNECTIONS, STEP
+from ..names import COMPONENTS, EJR, MC, TG
 from .archive import read_ssp, write_ssp
 from .check import ModelInfo, check_ssp, model_info
 from .schema import validate_ssd, validate_ssv
@@ -56,14 +58,9 @@ from .ssv import Parameter, ParameterSet, Unit, read_ssv, ssv_string
 
 __all__ = ["EXPERIMENTS", "Experiment", "generate", "pack", "sources"]
 
-TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
-#: Components in step order (Gauss–Seidel: trajectory, controller, plant).
-COMPONENTS = (TG, MC, EJR)
-SSP_DIR = ROOT / "ssp"
 PARAMS = "parameters"
 TOOL = "ejcosim.ssp.build"
 AUTHOR = "ejcosim"
-PAPER_TABLES = ROOT.parent / "shared" / "reference" / "tv800_params.json"
 #: Dwell after the CP square before the run ends (s), as in ``experiments.cp_runs``.
 CP_DWELL_AFTER = 0.6
 
@@ -234,16 +231,18 @@ def system_structure(models: dict[str, ModelInfo], exp: Experiment, stop_time: f
 
 def sources(tables: Path | None = None) -> dict[Path, str]:
     """The generated SSP sources (path → text): the SSDs and the experiment/controller .ssv files,
-    derived from the built FMUs in ``fmus/`` and the paper's tables."""
-    models = {n: model_info(ROOT / "fmus" / f"{n}.fmu") for n in COMPONENTS}
-    paper = json.loads(Path(tables or PAPER_TABLES).read_text())
+    derived from the built FMUs (:func:`ejcosim.paths.fmu_dir`) and the paper's tables
+    (``tables``, default ``tv800_params.json`` in :func:`ejcosim.paths.reference_dir`)."""
+    models = {n: model_info(paths.fmu_path(n)) for n in COMPONENTS}
+    paper = json.loads(Path(tables or paths.reference_dir() / "tv800_params.json").read_text())
     ptp, cp = ptp_set(models[TG]), cp_set(models[TG])
     sets = {"PTP": ptp, "CP": cp, "Table2_controller": table2_controller(models[MC], paper),
             "CP_start_posture": cp_start_posture(models[EJR], cp)}
-    out = {SSP_DIR / PARAMS / f"{k}.ssv": ssv_string(v) for k, v in sets.items()}
+    ssp_dir = paths.ssp_dir()
+    out = {ssp_dir / PARAMS / f"{k}.ssv": ssv_string(v) for k, v in sets.items()}
     stops = {"PTP": ptp_stop_time(ptp), "CP": cp_stop_time(cp)}
     for exp in EXPERIMENTS:
-        out[SSP_DIR / exp.ssd] = ssd_string(system_structure(models, exp, stops[exp.name]))
+        out[ssp_dir / exp.ssd] = ssd_string(system_structure(models, exp, stops[exp.name]))
     return out
 
 
@@ -264,10 +263,10 @@ def pack(out: Path | None = None, fmu_dir: Path | None = None, ssp_dir: Path | N
          quiet: bool = False) -> list[Path]:
     """Pack one ``.ssp`` per experiment into ``out`` (default ``ssp/``), each checked against the
     SSP 1.0 schema and its FMUs and read back; returns the archive paths."""
-    out = Path(out or SSP_DIR)
-    fmu_dir = Path(fmu_dir or ROOT / "fmus")
-    ssp_dir = Path(ssp_dir or SSP_DIR)
-    paths = []
+    ssp_dir = paths.ssp_dir(ssp_dir)
+    out = Path(out or ssp_dir)
+    fmu_dir = paths.fmu_dir(fmu_dir)
+    packed = []
     for exp in EXPERIMENTS:
         ssp = read_ssp(ssp_dir / exp.ssd, resource_dir=fmu_dir)
         check_ssp(ssp)
@@ -275,17 +274,17 @@ def pack(out: Path | None = None, fmu_dir: Path | None = None, ssp_dir: Path | N
         back = read_ssp(path)  # schema-checks the packed SSD and every packed .ssv again
         if back != ssp:
             raise RuntimeError(f"{path}: reading the packed archive does not give what was packed")
-        paths.append(path)
+        packed.append(path)
         if not quiet:
             print(f"packed {path}: {len(ssp.ssd.components)} components, {len(ssp.ssd.connections)} "
                   f"connections, {sum(len(c.bindings) for c in ssp.ssd.components)} parameter bindings, "
                   f"stop time {ssp.ssd.default_experiment.stop_time} s; SSP 1.0 schema and FMUs checked")
-    return paths
+    return packed
 
 
 def validate_sources(ssp_dir: Path | None = None) -> None:
     """Schema-check every ``.ssd`` and ``.ssv`` under ``ssp/`` (the parameter library included)."""
-    d = Path(ssp_dir or SSP_DIR)
+    d = paths.ssp_dir(ssp_dir)
     for p in sorted(d.glob("*.ssd")):
         validate_ssd(p.read_bytes(), str(p))
     for p in sorted((d / PARAMS).glob("*.ssv")):
@@ -299,8 +298,8 @@ def main(argv: list[str] | None = None) -> int:
     g = sub.add_parser("generate", help="(re)write ssp/*.ssd and the generated .ssv files")
     g.add_argument("--check", action="store_true", help="only report files that would change (exit 1)")
     p = sub.add_parser("pack", help="pack one .ssp per experiment, schema-checked")
-    p.add_argument("--out", type=Path, default=SSP_DIR, help="output folder (default: ssp/)")
-    p.add_argument("--fmu-dir", type=Path, default=ROOT / "fmus", help="the built FMUs (default: fmus/)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: the SSP folder, ssp/)")
+    p.add_argument("--fmu-dir", type=Path, default=None, help="the built FMUs (default: fmus/)")
     a = ap.parse_args(argv)
     if a.cmd == "generate":
         changed = generate(check=a.check)

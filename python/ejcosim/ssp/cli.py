@@ -95,7 +95,7 @@ def _sets_for(spec: str, components: list[str], models: dict) -> list[tuple[str,
 
 def simulate(a: argparse.Namespace) -> int:
     """``simulate SSP_PATH``."""
-    from ..cli import parse_assignment
+    from ..cli_args import set_options
     from ..master import write_csv
     from .archive import read_ssp
     from .check import check_ssp
@@ -110,10 +110,7 @@ def simulate(a: argparse.Namespace) -> int:
     models = check_ssp(ssp)
     comps = [c.name for c in ssp.ssd.components]
     ssv = [x for spec in (a.ssv or []) for x in _sets_for(spec, comps, models)]
-    params: dict[str, dict[str, object]] = {}
-    for text in a.set or []:
-        comp, var, value = parse_assignment(text)
-        params.setdefault(comp, {})[var] = value
+    params = set_options(a.set)
     outputs = a.output or DEFAULT_OUTPUTS
     if a.tool == "libcosim":
         from .cosim import run_libcosim
@@ -158,14 +155,14 @@ def validate(a: argparse.Namespace) -> int:
                 fmu.write_bytes(ssp.resource(ssp.ssd.component(comp).source))
             base = ssp_parameters(ssp, models)[comp]
         else:
-            from ..master import ROOT
+            from .. import paths
 
             if a.fmu is None and a.component is None:
-                cands = {p.stem: p for p in sorted((ROOT / "fmus").glob("*.fmu"))}
+                cands = {p.stem: p for p in sorted(paths.fmu_dir().glob("*.fmu"))}
                 comp = _only_fit(ps, {n: model_info(p) for n, p in cands.items()}, str(a.ssv))
             else:
                 comp = a.component or model_info(a.fmu).identifier
-            fmu = a.fmu or ROOT / "fmus" / f"{comp}.fmu"
+            fmu = a.fmu or paths.fmu_path(comp)
         rep = validate_parameter_set(ps, fmu, str(a.ssv), comp, base=base, initialize=not a.no_init,
                                      factor=a.factor)
     print(rep.text())
@@ -233,8 +230,7 @@ def export(a: argparse.Namespace) -> int:
 def run(a: argparse.Namespace) -> int:
     """Run a parsed command (``simulate`` with an SSP path, ``validate-ssv``, ``export-ssv``);
     returns the exit code, printing refusals (malformed SSP, bad parameters) as ``error: …``."""
-    from ..master import MasterError
-    from .ssv import SSPError
+    from ..errors import EjcosimError
 
     try:
         if a.command == "simulate":
@@ -243,7 +239,7 @@ def run(a: argparse.Namespace) -> int:
             return validate(a)
         if a.command == "export-ssv":
             return export(a)
-    except (SSPError, MasterError) as e:
+    except EjcosimError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     raise ValueError(f"not an SSP command: {a.command}")

@@ -22,6 +22,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import EjcosimError
+
 __all__ = [
     "OSP_NS", "SSC_NS", "SSD_NS", "SSV_NS", "Parameter", "ParameterSet", "SSPError", "Unit",
     "format_value", "parameter_set_element", "parse_parameter_set", "parse_ssv", "read_ssv",
@@ -57,7 +59,7 @@ METADATA = (
 TYPES = ("Real", "Integer", "Boolean", "String")
 
 
-class SSPError(ValueError):
+class SSPError(EjcosimError, ValueError):
     """A malformed or inconsistent SSP file: the message names the file, the element and the name."""
 
 
