@@ -104,7 +104,7 @@ ssp: fmus
 
 generate: $(STAMP)
 	$(PY) -m ejcosim.model.codegen
-	$(PY) -m ejcosim.model.nominal_fit --header-only
+	$(PY) -m ejcosim.model.nominal_header
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check python tests

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, MODELS, ROOT, fmu_path
+from conftest import BUILD, MODELS, ROOT, fmu_path, require_tool
 from ejcosim import experiments as ex
 from ejcosim.master import default_system
 from ejcosim.ssp import run_ssp
@@ -141,11 +141,13 @@ def _so_exports(model: str) -> list[str]:
 
 @pytest.mark.parametrize("model", MODELS)
 def test_win64_dll_is_in_the_fmu_and_exports_exactly_fmi2(model: str) -> None:
+    """With mingw-w64 installed, `make fmus` puts binaries/win64 in every FMU (as the Makefile
+    does: without the cross-compiler it leaves them out with a note, and this test is skipped)."""
+    require_tool("x86_64-w64-mingw32-gcc", "apt-get install gcc-mingw-w64-x86-64")
     with zipfile.ZipFile(fmu_path(model)) as z:
         name = f"binaries/win64/{model}.dll"
         if name not in z.namelist():
-            pytest.fail(f"{model}.fmu has no {name}: install mingw-w64 "
-                        "(apt-get install gcc-mingw-w64-x86-64) and run `make fmus`")
+            pytest.fail(f"{model}.fmu has no {name} although mingw-w64 is installed: run `make fmus`")
         dll = z.read(name)
     machine, exports = pe_exports(dll)
     assert machine == 0x8664  # x86-64

@@ -15,7 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REFERENCE, ROOT
+from ejcosim.model import nominal_bodies as nb
 from ejcosim.model import nominal_fit as nf
+from ejcosim.model import nominal_header as nh
+from ejcosim.model import nominal_workspace as nw
 from ejcosim.model import paramsets as ps
 from ejcosim.model.parameters import ALL_BASE_NAMES
 from ejcosim.model.resonances import (
@@ -104,11 +107,11 @@ def test_ssv_structure(nominal: ps.PlantParameters) -> None:
 
 def test_header_generated_from_ssv() -> None:
     text = HEADER.read_text(encoding="utf-8")
-    assert text == nf.header_from_ssv(NOMINAL)
-    assert "python -m ejcosim.model.nominal_fit" in text
+    assert text == nh.header_from_ssv(NOMINAL)
+    assert "python -m ejcosim.model.nominal_header" in text
     p = ps.read_ssv(NOMINAL)
     for macro, values in [("NOMINAL_PI", p.pi_vector())] + [
-            (f"NOMINAL_{f.upper()}", p.array(f)) for f, _ in nf.HEADER_FIELDS]:
+            (f"NOMINAL_{f.upper()}", p.array(f)) for f, _ in nh.HEADER_FIELDS]:
         line = next(x for x in text.splitlines() if x.startswith(f"#define {macro} "))
         body = line.split("{", 1)[1].rsplit("}", 1)[0]
         parsed = np.array([float(v) for v in body.split(",")])
@@ -124,30 +127,30 @@ def test_fit_reproduces_the_shipped_set(fitted: nf.FitResult, nominal: ps.PlantP
     np.testing.assert_allclose(fitted.params.array("k_G"), nominal.array("k_G"), rtol=1e-8)
     np.testing.assert_allclose(fitted.params.array("m_M"), nominal.array("m_M"), rtol=1e-8)
     # the base parameters are the regrouping of the standard ones
-    np.testing.assert_allclose(nf.base_map() @ fitted.std.reshape(-1), nominal.pi_vector(),
+    np.testing.assert_allclose(nb.base_map() @ fitted.std.reshape(-1), nominal.pi_vector(),
                                atol=1e-12)
 
 
 def test_links_physically_consistent(fitted: nf.FitResult) -> None:
     for j in range(6):
         for std in (fitted.bodies[j], fitted.std[j]):
-            c = nf.spatial_check(std)
+            c = nb.spatial_check(std)
             assert c["mass"] > 0
             assert c["I1"] > 0
             # triangle inequalities of the central inertia, with margin 2 m r_min²
-            assert c["triangle"] >= 2 * c["mass"] * nf.LINKS[j].r_min ** 2 * (1 - 1e-9)
+            assert c["triangle"] >= 2 * c["mass"] * nb.LINKS[j].r_min ** 2 * (1 - 1e-9)
             assert c["pseudo_min_eig"] > 0
-            lo, hi = nf.LINKS[j].mass
+            lo, hi = nb.LINKS[j].mass
             if std is fitted.bodies[j]:
                 assert lo * (1 - 1e-9) <= c["mass"] <= hi * (1 + 1e-9)
-    assert fitted.std[5][0] == pytest.approx(nf.PAYLOAD_MASS + fitted.bodies[5][0])
-    assert nf.PAYLOAD_Z[0] - 1e-9 <= fitted.payload_z <= nf.PAYLOAD_Z[1] + 1e-9
+    assert fitted.std[5][0] == pytest.approx(nb.PAYLOAD_MASS + fitted.bodies[5][0])
+    assert nb.PAYLOAD_Z[0] - 1e-9 <= fitted.payload_z <= nb.PAYLOAD_Z[1] + 1e-9
 
 
 def test_mass_matrix_positive_definite_over_workspace(nominal: ps.PlantParameters) -> None:
     t0 = time.perf_counter()
-    postures = nf.random_postures(20000, seed=2024)
-    w = nf.mass_matrix_eigs(nominal.pi_vector()[None, :], postures)[:, 0]
+    postures = nw.random_postures(20000, seed=2024)
+    w = nw.mass_matrix_eigs(nominal.pi_vector()[None, :], postures)[:, 0]
     print(f"\nM_L min eigenvalue over 20000 postures: {w.min():.5f} kg m^2 "
           f"({time.perf_counter() - t0:.1f} s)")
     assert w.min() > 1e-3
@@ -156,9 +159,9 @@ def test_mass_matrix_positive_definite_over_workspace(nominal: ps.PlantParameter
 def test_crba_agrees_with_base_regressor(fitted: nf.FitResult) -> None:
     import pinocchio as pin
 
-    model = nf.standard_model(fitted.std)
+    model = nw.standard_model(fitted.std)
     data = model.createData()
-    for q in nf.random_postures(20, seed=3):
+    for q in nw.random_postures(20, seed=3):
         m = pin.crba(model, data, q)
         m = np.triu(m) + np.triu(m, 1).T
         m_ref, dg_ref = link_matrices(fitted.params.pi_vector(), q)

@@ -37,8 +37,6 @@ FMU_VARIABLE_TABLE(ELASTIC_JOINT_ROBOT_VARIABLES, VARIABLES);
 #define WM EJ_WM /* motor velocities th'_M (rad/s) */
 #define XL EJ_XL /* link angles th_L (rad) */
 #define WL EJ_WL /* link velocities th'_L (rad/s) */
-/** Pi. */
-#define PI 3.14159265358979323846
 
 /** Internal state of the plant (after the variables in model memory; plain data, no pointers). */
 typedef struct ModelState {

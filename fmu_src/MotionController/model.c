@@ -54,8 +54,6 @@ FMU_VARIABLE_TABLE(MOTION_CONTROLLER_VARIABLES, VARIABLES);
 #define WL EJ_WL /* offset of the link velocities (rad/s) */
 /** Index of joint 5, whose command is low-pass filtered (0-based). */
 #define J5 4
-/** Pi. */
-#define PI 3.14159265358979323846
 /** Largest deviation of h / Ts from a whole number accepted as "a whole multiple" (samples). */
 #define STEP_TOL 1e-6
 

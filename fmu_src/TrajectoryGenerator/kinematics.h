@@ -4,7 +4,7 @@
  * analytic inverse kinematics of the spherical-wrist arm evaluated on Taylor series (so that it
  * returns the joint angles together with their analytic time derivatives up to the 4th).
  *
- * Frames (../shared/reference/tv800_geometry.md): T(j-1, j) = Rz(gamma) Tz(b) Rx(alpha) Tx(d)
+ * Frames (docs/reference/tv800_geometry.md): T(j-1, j) = Rz(gamma) Tz(b) Rx(alpha) Tx(d)
  * Rz(q_j) Tz(r), the floor frame is frame 0 lowered by TG_BASE_HEIGHT along z0. Conventions: all
  * vectors in the floor frame; lengths m, angles rad; 3x3 rotations and 6x6 matrices row-major.
  *
@@ -25,17 +25,19 @@
 #ifndef TG_KINEMATICS_H
 #define TG_KINEMATICS_H
 
+#include "nominal_parameters.h"
 #include "taylor.h"
 
 /** Number of joints. */
 #define TG_NJ 6
-/** Height of frame 0 above the floor (m). */
-#define TG_BASE_HEIGHT 0.340
-/** Shoulder offset d2 (m), upper arm d3 (m), forearm offset d4 = a3 (m), forearm r4 (m). */
-#define TG_D2 0.080
-#define TG_D3 0.380
-#define TG_A3 0.100
-#define TG_R4 0.415
+/** Height of frame 0 above the floor (m); generated from python/ejcosim/model/geometry.py. */
+#define TG_BASE_HEIGHT TV800_BASE_HEIGHT
+/** Shoulder offset d2 (m), upper arm d3 (m), forearm offset d4 = a3 (m), forearm r4 (m),
+ *  generated from python/ejcosim/model/geometry.py (the one home of the geometry). */
+#define TG_D2 TV800_D2
+#define TG_D3 TV800_D3
+#define TG_A3 TV800_A3
+#define TG_R4 TV800_R4
 
 /** Inverse-kinematics configuration and tool (constant along a path). */
 typedef struct TGArmConfig {

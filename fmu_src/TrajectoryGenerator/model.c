@@ -28,6 +28,8 @@
 #include "fmu_framework.h"
 #include "kinematics.h"
 #include "linalg.h"
+#include "model_checks.h"
+#include "nominal_parameters.h"
 #include "profiles.h"
 #include "robot_model.h"
 #include "variables.h"
@@ -37,8 +39,6 @@ FMU_VARIABLE_TABLE(TRAJECTORY_GENERATOR_VARIABLES, VARIABLES);
 
 /** Number of joints. */
 #define NJ TG_NJ
-/** Pi. */
-#define PI 3.14159265358979323846
 /** Degrees per radian. */
 #define DEG (180.0 / PI)
 /** x degrees in rad (rounded as numpy.radians does). */
@@ -69,11 +69,6 @@ typedef struct Reference {
     int segment;         /**< segment number (see the `segment` output) */
 } Reference;
 
-/** Joint limits (rad), lower and upper per joint, from the TV800 data sheet (tv800_geometry.md). */
-static const double JOINT_LIMITS[NJ][2] = {
-    {RAD(-170.0), RAD(170.0)}, {RAD(-100.0), RAD(150.0)}, {RAD(-127.0), RAD(167.0)},
-    {RAD(-190.0), RAD(190.0)}, {RAD(-120.0), RAD(120.0)}, {RAD(-360.0), RAD(360.0)}};
-
 /* ---------------------------------------------------------------- defaults */
 
 /** Sets every variable to its default: the paper's PTP experiment (Fig. 8). */
@@ -83,8 +78,8 @@ static void model_set_defaults(void *mem)
     /* PTP postures [0, 90, 0, 0, 0, 0] deg and [5, 95, 5, 5, 5, 5] deg */
     static const double qA[NJ] = {0.0, RAD(90.0), 0.0, 0.0, 0.0, 0.0};
     static const double qB[NJ] = {RAD(5.0), RAD(95.0), RAD(5.0), RAD(5.0), RAD(5.0), RAD(5.0)};
-    /* the paper's gear ratios */
-    static const double nG[NJ] = {1.0 / 121.5, 1.0 / 120.0, 1.0 / 100.0, 1.0 / 82.1667, 1.0 / 59.5, 1.0 / 50.0};
+    /* the paper's gear ratios (Table 2), as in the nominal set */
+    static const double nG[NJ] = NOMINAL_N_G;
     /* excitation: joint totals A = [0.15 0.10 0.12 0.20 0.20 0.25] rad spread over 5 harmonics with
      * weights [0.40 0.25 0.15 0.12 0.08] and pseudo-random phases; |q - q_A| <= 0.32 rad */
     static const double ea[6 * TG_NHARM] = {
@@ -354,9 +349,9 @@ static fmi2Status check_limits(FMUInstance *inst, const double *q, const char *w
     int i;
     for (i = 0; i < NJ; i++) {
         const double e = extra ? extra[i] : 0.0, lo = q[i] - e, hi = q[i] + e;
-        if (lo < JOINT_LIMITS[i][0] || hi > JOINT_LIMITS[i][1])
+        if (lo < RM_JOINT_LIMITS[i][0] || hi > RM_JOINT_LIMITS[i][1])
             return fmu_error(inst, "%s: joint %d reaches %.4g deg, outside its limits [%g, %g] deg", what, i + 1,
-                             (lo < JOINT_LIMITS[i][0] ? lo : hi) * DEG, JOINT_LIMITS[i][0] * DEG, JOINT_LIMITS[i][1] * DEG);
+                             (lo < RM_JOINT_LIMITS[i][0] ? lo : hi) * DEG, RM_JOINT_LIMITS[i][0] * DEG, RM_JOINT_LIMITS[i][1] * DEG);
     }
     return fmi2OK;
 }

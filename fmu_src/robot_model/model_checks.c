@@ -3,16 +3,13 @@
  */
 #include "model_checks.h"
 #include "linalg.h"
+#include "nominal_parameters.h"
 
 /** Degrees per radian. */
 #define DEG 57.295779513082323
-/** Pi. */
-#define PI 3.14159265358979323846
 
-const double RM_JOINT_LIMITS[RM_NJ][2] = {
-    {-170.0 * PI / 180, 170.0 * PI / 180}, {-100.0 * PI / 180, 150.0 * PI / 180},
-    {-127.0 * PI / 180, 167.0 * PI / 180}, {-190.0 * PI / 180, 190.0 * PI / 180},
-    {-120.0 * PI / 180, 120.0 * PI / 180}, {-360.0 * PI / 180, 360.0 * PI / 180}};
+/* generated from python/ejcosim/model/geometry.py (the one home of the joint limits) */
+const double RM_JOINT_LIMITS[RM_NJ][2] = TV800_JOINT_LIMITS;
 
 fmi2Status mc_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)
 {

@@ -8,7 +8,7 @@
  *     tau = M_L(q) qdd + c_L(qd, q) + g_L(q)                    (link side of eq. 2)
  *
  * in the Khalil-Kleinfinger (SYMORO) frames of the adopted TV800 geometry
- * (python/ejcosim/model/geometry.py, ../shared/reference/tv800_geometry.md).
+ * (python/ejcosim/model/geometry.py, docs/reference/tv800_geometry.md).
  *
  * Conventions for every function:
  *   - all arrays are double, matrices 6x6 row-major: M[i*6 + j] is row i, column j;
@@ -40,6 +40,9 @@ extern "C" {
 #define RM_API
 #endif
 
+#ifndef PI
+#define PI 3.14159265358979323846 /* pi, the one definition the FMUs share */
+#endif
 #define RM_NJ 6    /* number of joints */
 #define RM_NPI 36  /* number of link-side base parameters (length of pi) */
 

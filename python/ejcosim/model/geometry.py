@@ -1,7 +1,7 @@
 """TV800 geometry in the Khalil–Kleinfinger (SYMORO) 8-parameter convention.
 
 ``T(j-1, j) = Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r)`` for every joint j = 1…6,
-all revolute, each joint's antecedent the joint before it (``../shared/reference/tv800_geometry.md``).
+all revolute, each joint's antecedent the joint before it (``docs/reference/tv800_geometry.md``).
 Angles in rad, lengths in m. ``q = 0`` points the arm straight up; ``q = [0, 90, 0, 0, 0, 0]°``
 holds it stretched horizontally (the identification and PTP posture).
 """
