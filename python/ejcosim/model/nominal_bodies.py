@@ -7,7 +7,9 @@ The pieces the fit (:mod:`ejcosim.model.nominal_fit`) builds on and the report c
 * the log-Cholesky parameterisation of one body (Rucker & Wensing 2022), always a realisable
   body; the 2.5 kg payload sphere; the plausibility bounds and priors of the six links
   (:data:`LINKS`);
-* :func:`spatial_check`: the consistency figures of one link's standard parameters.
+* :func:`spatial_check`: the consistency figures of one link's standard parameters;
+* the fit's bands and weights (:class:`FitWeights`) and its result record (:class:`FitResult`),
+  shared by the fit and the report.
 
 Standard parameters are in pinocchio's order ``[M, MX, MY, MZ, XX, XY, YY, XZ, YZ, ZZ]``
 (kg, kg m, kg m²), about the link-frame origins of the KK table.
@@ -16,7 +18,7 @@ Standard parameters are in pinocchio's order ``[M, MX, MY, MZ, XX, XY, YY, XZ, Y
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -24,10 +26,12 @@ import pinocchio as pin
 
 from .geometry import FLANGE_TCP, JOINT_LIMITS, NJ
 from .parameters import ALL_BASE_NAMES, NPI, standard_slot
+from .paramsets import PlantParameters
 from .pinocchio_reference import build_model
 
-__all__ = ["LINKS", "PAYLOAD_MASS", "PAYLOAD_RADIUS", "PAYLOAD_Z", "LinkSpec", "base_map",
-           "log_cholesky_body", "payload_standard", "posture_tensors", "spatial_check",
+__all__ = ["FITTED_MOTORS", "FREQ_BAND", "KG_BAND", "LINKS", "MM_BAND", "OPTIMISED_NAMES", "PAYLOAD_MASS",
+           "PAYLOAD_RADIUS", "PAYLOAD_Z", "UNATTAINABLE_NAMES", "FitResult", "FitWeights", "LinkSpec",
+           "base_map", "log_cholesky_body", "payload_standard", "posture_tensors", "spatial_check",
            "standard_from_moments", "theta_from_body"]
 
 #: Payload (Table 2): mass (kg) and radius (m) of the uniform sphere that represents it.
@@ -80,6 +84,63 @@ LINKS: tuple[LinkSpec, ...] = (
     LinkSpec("6 (flange)", (0.05, 0.6), (-0.03, -0.03, 0.0), (0.03, 0.03, 0.085),
              0.005, 0.04, 0.2, (0.0, 0.0, 0.04), 0.02),
 )
+
+
+#: k_G may move within this relative band around Table 3 "after opt.".
+KG_BAND: float = 0.30
+#: Motors (0-based) whose inertia m_M is fitted: the ones free in the targeted FRFs.
+FITTED_MOTORS: tuple[int, ...] = (0, 1)
+#: m_M1, m_M2 may move within this relative band around Table 3 "after opt.".
+MM_BAND: float = 0.30
+#: Frequencies must lie within this relative band around the paper's (hard constraint).
+FREQ_BAND: float = 0.025
+
+#: The six link ZZ terms the paper's nonlinear optimisation moved freely (Table 3 "after").
+OPTIMISED_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
+#: Base parameters no plausible consistent arm can hold: XXR5 + ZZR5 = 2 YY6 + (XX5 + ZZ5 - YY5)
+#: >= 2 YY6 >= 2 m_payload z_p^2 ~ 0.08 kg m^2 (triangle inequality of link 5), Table 3 has
+#: -0.14. Weighted like OPTIMISED_NAMES so that it does not drag the payload onto the flange.
+UNATTAINABLE_NAMES: tuple[str, ...] = ("XXR5",)
+
+
+@dataclass(frozen=True)
+class FitWeights:
+    """Weights of the cost terms (all dimensionless)."""
+
+    #: named base parameters: w ((pi - pi_after)/size)², size = max(|after|, |before|, floor)
+    named: float = 1.0
+    #: the same for the first moments (MX*, MY*: the gravity torques, best identified)
+    first_moments: float = 10.0
+    #: the same for the six ZZ terms the paper optimised (OPTIMISED_NAMES) and XXR5
+    optimised: float = 0.1
+    #: floor of the size (kg m² or kg m)
+    floor: float = 0.005
+    #: products of inertia: w (pi/scale)², scale per link 2..6 (kg m²)
+    products: float = 0.1
+    product_scale: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01, 0.01)
+    #: frequencies: w (f/f_paper - 1)²
+    freq: float = 100.0
+    #: k_G and m_M: w log(x/x_after)²
+    k_G: float = 0.5
+    m_M: float = 1.0
+    #: log-det (entropic) divergence to the prior body, summed over the links
+    prior: float = 0.01
+
+
+@dataclass
+class FitResult:
+    """The fitted parameters and the figures the outputs are made of (SI units)."""
+
+    std: np.ndarray  #: (6, 10) standard parameters per link, payload included in link 6
+    bodies: np.ndarray  #: (6, 10) link bodies alone (link 6 without the payload)
+    payload_z: float  #: payload centre along z6 (m)
+    params: PlantParameters  #: the nominal set
+    frequencies: dict[str, float]  #: the six paper frequencies, numpy analysis (Hz)
+    nlp_frequencies: dict[str, float]  #: the same from the NLP's eigenpair variables (Hz)
+    cost: float
+    terms: dict[str, float] = field(default_factory=dict)  #: cost terms at the solution
+    status: list[str] = field(default_factory=list)  #: IPOPT return status per pass
+    iterations: list[int] = field(default_factory=list)  #: IPOPT iterations per pass
 
 
 # --- base-parameter map ------------------------------------------------------------------------

@@ -68,8 +68,16 @@ import scipy.linalg as sla
 from .. import paths
 from .geometry import NJ
 from .nominal_bodies import (
+    FITTED_MOTORS,
+    FREQ_BAND,
+    KG_BAND,
     LINKS,
+    MM_BAND,
+    OPTIMISED_NAMES,
     PAYLOAD_Z,
+    UNATTAINABLE_NAMES,
+    FitResult,
+    FitWeights,
     base_map,
     log_cholesky_body,
     payload_standard,
@@ -81,63 +89,6 @@ from .nominal_header import nominal_ssv_path, write_header
 from .parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
 from .paramsets import PlantParameters, load_paper_tables, table1_rigid, table3, write_ssv
 from .resonances import ID_POSTURE, PAPER_FREQUENCIES, paper_frequencies, system_matrices
-
-#: k_G may move within this relative band around Table 3 "after opt.".
-KG_BAND: float = 0.30
-#: Motors (0-based) whose inertia m_M is fitted: the ones free in the targeted FRFs.
-FITTED_MOTORS: tuple[int, ...] = (0, 1)
-#: m_M1, m_M2 may move within this relative band around Table 3 "after opt.".
-MM_BAND: float = 0.30
-#: Frequencies must lie within this relative band around the paper's (hard constraint).
-FREQ_BAND: float = 0.025
-
-#: The six link ZZ terms the paper's nonlinear optimisation moved freely (Table 3 "after").
-OPTIMISED_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
-#: Base parameters no plausible consistent arm can hold: XXR5 + ZZR5 = 2 YY6 + (XX5 + ZZ5 - YY5)
-#: >= 2 YY6 >= 2 m_payload z_p^2 ~ 0.08 kg m^2 (triangle inequality of link 5), Table 3 has
-#: -0.14. Weighted like OPTIMISED_NAMES so that it does not drag the payload onto the flange.
-UNATTAINABLE_NAMES: tuple[str, ...] = ("XXR5",)
-
-
-@dataclass(frozen=True)
-class FitWeights:
-    """Weights of the cost terms (all dimensionless)."""
-
-    #: named base parameters: w ((pi - pi_after)/size)², size = max(|after|, |before|, floor)
-    named: float = 1.0
-    #: the same for the first moments (MX*, MY*: the gravity torques, best identified)
-    first_moments: float = 10.0
-    #: the same for the six ZZ terms the paper optimised (OPTIMISED_NAMES) and XXR5
-    optimised: float = 0.1
-    #: floor of the size (kg m² or kg m)
-    floor: float = 0.005
-    #: products of inertia: w (pi/scale)², scale per link 2..6 (kg m²)
-    products: float = 0.1
-    product_scale: tuple[float, ...] = (0.1, 0.1, 0.01, 0.01, 0.01)
-    #: frequencies: w (f/f_paper - 1)²
-    freq: float = 100.0
-    #: k_G and m_M: w log(x/x_after)²
-    k_G: float = 0.5
-    m_M: float = 1.0
-    #: log-det (entropic) divergence to the prior body, summed over the links
-    prior: float = 0.01
-
-
-@dataclass
-class FitResult:
-    """The fitted parameters and the figures the outputs are made of (SI units)."""
-
-    std: np.ndarray  #: (6, 10) standard parameters per link, payload included in link 6
-    bodies: np.ndarray  #: (6, 10) link bodies alone (link 6 without the payload)
-    payload_z: float  #: payload centre along z6 (m)
-    params: PlantParameters  #: the nominal set
-    frequencies: dict[str, float]  #: the six paper frequencies, numpy analysis (Hz)
-    nlp_frequencies: dict[str, float]  #: the same from the NLP's eigenpair variables (Hz)
-    cost: float
-    terms: dict[str, float] = field(default_factory=dict)  #: cost terms at the solution
-    status: list[str] = field(default_factory=list)  #: IPOPT return status per pass
-    iterations: list[int] = field(default_factory=list)  #: IPOPT iterations per pass
-
 
 # --- the fit ---------------------------------------------------------------------------------
 
@@ -329,9 +280,11 @@ def _eigen_variables(prob: _Problem, start: PlantParameters) -> _Eigen:
     return e
 
 
-def fit(weights: FitWeights = FitWeights(), tables: dict | None = None,
+def fit(weights: FitWeights | None = None, tables: dict | None = None,
         verbose: bool = False) -> FitResult:
-    """Fit the nominal standard parameters, k_G and m_M (see the module docstring)."""
+    """Fit the nominal standard parameters, k_G and m_M (see the module docstring); ``weights``
+    default to :class:`FitWeights`' defaults, ``tables`` to the paper's (``tv800_params.json``)."""
+    weights = weights if weights is not None else FitWeights()
     tables = tables if tables is not None else load_paper_tables(paper_tables_path())
     prob = _problem(tables, weights)
     lbx, ubx = _bounds()

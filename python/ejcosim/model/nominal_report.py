@@ -11,20 +11,23 @@ from collections.abc import Callable
 import numpy as np
 
 from .geometry import FLANGE_TCP, NJ
-from .nominal_bodies import LINKS, PAYLOAD_MASS, PAYLOAD_RADIUS, PAYLOAD_Z, spatial_check
-from .nominal_fit import (
+from .nominal_bodies import (
     FITTED_MOTORS,
     FREQ_BAND,
     KG_BAND,
+    LINKS,
     MM_BAND,
     OPTIMISED_NAMES,
+    PAYLOAD_MASS,
+    PAYLOAD_RADIUS,
+    PAYLOAD_Z,
     UNATTAINABLE_NAMES,
     FitResult,
     FitWeights,
-    paper_tables_path,
+    spatial_check,
 )
 from .parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
-from .paramsets import PlantParameters, load_paper_tables, table1_rigid, table3
+from .paramsets import PlantParameters, table1_rigid, table3
 from .resonances import ID_POSTURE, PAPER_FREQUENCIES, joint_frf, paper_frequencies
 
 __all__ = ["active_bounds", "nominal_set", "report"]
@@ -38,9 +41,8 @@ def _g(x: float, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def active_bounds(res: FitResult, tables: dict | None = None, rtol: float = 1e-4) -> list[str]:
+def active_bounds(res: FitResult, tables: dict, rtol: float = 1e-4) -> list[str]:
     """The plausibility bounds the solution sits on (mass, COM box, size, payload, bands)."""
-    tables = tables if tables is not None else load_paper_tables(paper_tables_path())
     after = table3(tables, "after")
     out = []
 
@@ -256,7 +258,7 @@ def _link_bodies(w: Callable[[str], None], res: FitResult, tables: dict,
     w(f"Moving mass (links 1–6 + payload): {total:.1f} kg. Link 1's mass and most of its "
       "inertia are invisible to the dynamics (only ZZR1 is); its values come from the prior.")
     w("")
-    w("Bounds active at the solution: " + (", ".join(active_bounds(res)) or "none") + ".")
+    w("Bounds active at the solution: " + (", ".join(active_bounds(res, tables)) or "none") + ".")
     w("")
     w("Standard parameters per link about the link-frame origin, pinocchio order "
       "[M, MX, MY, MZ, XX, XY, YY, XZ, YZ, ZZ] (kg, kg m, kg m²), link 6 with payload:")
