@@ -2,9 +2,10 @@
 #
 #   make            set up .venv, build the FMUs, run the main job (figures under out/)
 #   make test       the test suite (what CI runs)
+#   make test-fast  the suite without the tests marked slow (pytest -m "not slow")
 #   make fmus       build fmus/*.fmu          make bench   benchmarks (prints figures)
 #   make ssp        pack ssp/PTP.ssp, ssp/CP.ssp (FMUs inside), checked against the SSP 1.0 schema
-#   make generate   regenerate the robot model C code and the nominal parameter header
+#   make generate   regenerate the robot model C code and the nominal parameter header (no fit)
 #   make lint       ruff                      make clean   remove build products
 
 SHELL := /bin/bash
@@ -92,6 +93,9 @@ main: fmus
 
 test: fmus lint
 	$(PY) -m pytest -q tests
+
+test-fast: fmus lint
+	$(PY) -m pytest -q -m "not slow" tests
 
 bench: fmus ssp
 	$(PY) -m ejcosim.bench
