@@ -1,0 +1,103 @@
+"""The Python package as a package: one base exception, FMU errors that keep fmpy's cause, the
+locations of ejcosim.paths (option, environment variable, checkout), the console script, and no
+import circle between its modules."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, fmu_path
+from ejcosim import paths
+from ejcosim.errors import EjcosimError
+from ejcosim.fmu import FMU, FMUError
+from ejcosim.master import MasterError
+from ejcosim.ssp.ssv import SSPError
+from ejcosim.trajectory import IKError
+from fmpy.fmi1 import FMICallException
+
+
+def test_every_package_exception_derives_from_the_base() -> None:
+    for cls in (FMUError, MasterError, SSPError, IKError, paths.PathsError):
+        assert issubclass(cls, EjcosimError), cls
+
+
+def test_fmu_call_keeps_fmpy_exception_as_cause() -> None:
+    with FMU(fmu_path("ElasticJointRobot")) as f:
+        with pytest.raises(FMUError, match="fmi2DoStep") as e:  # DoStep before initialisation
+            f._call("fmi2DoStep", f.slave.doStep, 0.0, 0.00025)
+        assert isinstance(e.value.__cause__, FMICallException)
+        with pytest.raises(TypeError):  # not an FMI failure: not turned into an FMUError
+            f._call("fmi2DoStep", f.slave.doStep)
+
+
+def test_paths_option_then_environment_then_checkout(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("EJCOSIM_FMU_DIR", raising=False)
+    assert paths.checkout_root() == ROOT
+    assert paths.fmu_dir() == ROOT / "fmus"
+    assert paths.reference_dir() == ROOT / "docs" / "reference"
+    monkeypatch.setenv("EJCOSIM_FMU_DIR", str(tmp_path))
+    assert paths.fmu_dir() == tmp_path
+    assert paths.fmu_dir(ROOT / "x") == ROOT / "x"
+    with pytest.raises(paths.PathsError, match="ElasticJointRobot.fmu"):
+        paths.fmu_path("ElasticJointRobot")
+    monkeypatch.setenv("EJCOSIM_CACHE_DIR", str(tmp_path / "cache"))
+    assert paths.cache_dir() == tmp_path / "cache" and (tmp_path / "cache").is_dir()
+
+
+def test_console_script_is_the_cli() -> None:
+    text = (ROOT / "pyproject.toml").read_text()
+    scripts = text.split("[project.scripts]", 1)[1].split("\n[", 1)[0]
+    assert re.search(r'^ejcosim = "ejcosim\.cli:main"$', scripts, re.M)
+
+
+def _imports(pkg_root: Path) -> dict[str, set[str]]:
+    """Module -> the package modules it imports anywhere (lazy imports included); importing
+    ``a.b.c`` also runs ``a.b``'s ``__init__`` (edges to a module's own parent packages, always
+    initialised first, are left out)."""
+    mods: dict[str, tuple[Path, bool]] = {}
+    for f in pkg_root.rglob("*.py"):
+        parts = list(f.relative_to(pkg_root.parent).with_suffix("").parts)
+        is_pkg = parts[-1] == "__init__"
+        mods[".".join(parts[:-1] if is_pkg else parts)] = (f, is_pkg)
+    edges: dict[str, set[str]] = {m: set() for m in mods}
+    for m, (f, is_pkg) in mods.items():
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = m.split(".") if is_pkg else m.split(".")[:-1]
+                if node.level:
+                    base = base[: len(base) - node.level + 1]
+                    t = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    t = node.module or ""
+                targets = [t] + [f"{t}.{a.name}" for a in node.names]
+            else:
+                continue
+            for t in targets:
+                parts = t.split(".")
+                for i in range(2, len(parts) + 1):
+                    c = ".".join(parts[:i])
+                    if c in mods and c != m and not (m + ".").startswith(c + "."):
+                        edges[m].add(c)
+    return edges
+
+
+def test_no_import_circle() -> None:
+    edges = _imports(ROOT / "python" / "ejcosim")
+    assert "ejcosim.ssp.cli" in edges["ejcosim.cli"]  # the scan sees lazy imports
+    circles = []
+    for start in edges:  # a path back to the start is a circle
+        seen, todo = set(), list(edges[start])
+        while todo:
+            m = todo.pop()
+            if m == start:
+                circles.append(start)
+                break
+            if m not in seen:
+                seen.add(m)
+                todo.extend(edges[m])
+    assert not circles, f"modules on an import circle: {sorted(circles)}"
