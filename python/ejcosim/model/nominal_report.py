@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,6 +32,17 @@ from .paramsets import PlantParameters, table1_rigid, table3
 from .resonances import ID_POSTURE, PAPER_FREQUENCIES, joint_frf, paper_frequencies
 
 __all__ = ["active_bounds", "nominal_set", "report"]
+
+
+@dataclass(frozen=True)
+class _Sets:
+    """The parameter sets every report section compares: the paper's and the nominal one."""
+
+    after: PlantParameters  #: Table 3 "after opt."
+    before: PlantParameters  #: Table 3 "before opt."
+    t1: PlantParameters  #: Table 1 (rigid model)
+    p: PlantParameters  #: the nominal set
+    tables: dict  #: the paper's tables
 
 
 def _dev(a: float, b: float) -> str:
@@ -128,25 +140,25 @@ def report(res: FitResult, tables: dict, checks: dict[str, object]) -> str:
       f"cost {res.cost:.4f} = " + " + ".join(f"{v:.4f} ({k})" for k, v in res.terms.items())
       + ".")
     w("")
+    sets = _Sets(after=table3(tables, "after"), before=table3(tables, "before"), t1=table1_rigid(tables),
+                 p=res.params, tables=tables)
     for section in (_resonances, _base_parameters, _joint_parameters, _link_bodies, _workspace,
                     _deviations):
-        section(w, res, tables, checks)
+        section(w, res, checks, sets)
     return "\n".join(out)
 
 
-def _resonances(w: Callable[[str], None], res: FitResult, tables: dict,
-                checks: dict[str, object]) -> None:
+def _resonances(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+                sets: _Sets) -> None:
     """Section 1: the six frequencies against the paper and all visible ones per joint."""
-    after, before = table3(tables, "after"), table3(tables, "before")
-    p = res.params
     w("## 1. Resonances at the identification posture q = [0, 90, 0, 0, 0, 0]°")
     w("")
     w("FRF u_i → dθ_Mi with the other motors braked, undamped linearisation (links at the "
       "undeflected posture; the static sag, ~1e-3 rad, is ignored). f_Z = anti-resonance, "
       "f_P = resonance (`ejcosim.model.resonances.paper_frequencies`).")
     w("")
-    f_b = paper_frequencies(before)
-    f_a = paper_frequencies(after, allow_indefinite=True)
+    f_b = paper_frequencies(sets.before)
+    f_a = paper_frequencies(sets.after, allow_indefinite=True)
     w("| | paper (measured) | nominal | deviation | Table 3 before | Table 3 after ¹ |")
     w("|---|---:|---:|---:|---:|---:|")
     for k, ref in PAPER_FREQUENCIES.items():
@@ -154,7 +166,7 @@ def _resonances(w: Callable[[str], None], res: FitResult, tables: dict,
         w(f"| {k} | {ref:g} Hz | {res.frequencies[k]:.2f} Hz | {_dev(res.frequencies[k], ref)} "
           f"| {f_b[k]:.2f} | {fa} |")
     w("")
-    f_unstable = min(joint_frf(after, ID_POSTURE, 1, allow_indefinite=True).zeros)
+    f_unstable = min(joint_frf(sets.after, ID_POSTURE, 1, allow_indefinite=True).zeros)
     w("¹ Table 3 after is not physically consistent: M_L is indefinite at this posture, "
       f"the linearisation has an unstable real mode (reported as {f_unstable:.1f} Hz, i.e. "
       f"λ ≈ +{-2 * math.pi * f_unstable:.0f} 1/s), and its third in-plane locked mode is that "
@@ -166,7 +178,7 @@ def _resonances(w: Callable[[str], None], res: FitResult, tables: dict,
     w("| joint | f_Z | f_P | p_0 |")
     w("|---|---|---|---:|")
     for j in range(1, NJ + 1):
-        frf = joint_frf(p, ID_POSTURE, j)
+        frf = joint_frf(sets.p, ID_POSTURE, j)
         w(f"| {j} | {', '.join(f'{x:.2f}' for x in frf.f_Z)} | "
           f"{', '.join(f'{x:.2f}' for x in frf.f_P)} | ({frf.rigid:.3f}) |")
     w("")
@@ -176,12 +188,9 @@ def _resonances(w: Callable[[str], None], res: FitResult, tables: dict,
     w("")
 
 
-def _base_parameters(w: Callable[[str], None], res: FitResult, tables: dict,
-                     checks: dict[str, object]) -> None:
+def _base_parameters(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+                     sets: _Sets) -> None:
     """Section 2: the base parameters against Table 3, with their cost weights."""
-    after, before = table3(tables, "after"), table3(tables, "before")
-    t1 = table1_rigid(tables)
-    p = res.params
     w("## 2. Base parameters (M_L, link side) vs the paper")
     w("")
     w("| name | nominal | Table 3 after | dev. | Table 3 before | dev. | weight |")
@@ -199,31 +208,29 @@ def _base_parameters(w: Callable[[str], None], res: FitResult, tables: dict,
         else:
             kind = f"{wts.named:g}"
         unit = "kg m" if n.startswith("M") else "kg m²"
-        w(f"| {n} ({unit}) | {p.pi[n]:.5g} | {after.pi[n]:.5g} | {_dev(p.pi[n], after.pi[n])} "
-          f"| {before.pi[n]:.5g} | {_dev(p.pi[n], before.pi[n])} | {kind} |")
+        x, xa, xb = sets.p.pi[n], sets.after.pi[n], sets.before.pi[n]
+        w(f"| {n} ({unit}) | {x:.5g} | {xa:.5g} | {_dev(x, xa)} | {xb:.5g} | {_dev(x, xb)} | {kind} |")
     w("")
     w("Table 1 (rigid model) differs from Table 3 'before' only in ZZR1, ZZR2, which include "
       f"IA1, IA2: nominal ZZR1 + m_M1/n_G1² = "
-      f"{p.pi['ZZR1'] + p.array('m_M')[0] / p.array('n_G')[0] ** 2:.3f} (Table 1 "
-      f"{t1.pi['ZZR1']:g}), ZZR2 + m_M2/n_G2² = "
-      f"{p.pi['ZZR2'] + p.array('m_M')[1] / p.array('n_G')[1] ** 2:.3f} (Table 1 "
-      f"{t1.pi['ZZR2']:g}).")
+      f"{sets.p.pi['ZZR1'] + sets.p.array('m_M')[0] / sets.p.array('n_G')[0] ** 2:.3f} (Table 1 "
+      f"{sets.t1.pi['ZZR1']:g}), ZZR2 + m_M2/n_G2² = "
+      f"{sets.p.pi['ZZR2'] + sets.p.array('m_M')[1] / sets.p.array('n_G')[1] ** 2:.3f} (Table 1 "
+      f"{sets.t1.pi['ZZR2']:g}).")
     w("")
 
 
-def _joint_parameters(w: Callable[[str], None], res: FitResult, tables: dict,
-                      checks: dict[str, object]) -> None:
+def _joint_parameters(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+                      sets: _Sets) -> None:
     """Section 3: k_G and m_M against Table 3."""
-    after, before = table3(tables, "after"), table3(tables, "before")
-    p = res.params
     w("## 3. Joint parameters")
     w("")
     w("| joint | k_G (N m/rad) | Table 3 after | dev. | Table 3 before | m_M (kg m²) "
       "| Table 3 after | dev. |")
     w("|---|---:|---:|---:|---:|---:|---:|---:|")
     for i in range(NJ):
-        k, ka, kb = p.array("k_G")[i], after.array("k_G")[i], before.array("k_G")[i]
-        m, ma = p.array("m_M")[i], after.array("m_M")[i]
+        k, ka, kb = sets.p.array("k_G")[i], sets.after.array("k_G")[i], sets.before.array("k_G")[i]
+        m, ma = sets.p.array("m_M")[i], sets.after.array("m_M")[i]
         w(f"| {i + 1} | {k:.5g} | {ka:g} | {_dev(k, ka)} | {kb:g} | {m:.4g} | {ma:g} "
           f"| {_dev(m, ma)} |")
     w("")
@@ -233,8 +240,8 @@ def _joint_parameters(w: Callable[[str], None], res: FitResult, tables: dict,
     w("")
 
 
-def _link_bodies(w: Callable[[str], None], res: FitResult, tables: dict,
-                 checks: dict[str, object]) -> None:
+def _link_bodies(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+                 sets: _Sets) -> None:
     """Section 4: the link bodies, their consistency figures and the active bounds."""
     w("## 4. Link bodies (standard parameters, link frames of the KK table)")
     w("")
@@ -258,7 +265,7 @@ def _link_bodies(w: Callable[[str], None], res: FitResult, tables: dict,
     w(f"Moving mass (links 1–6 + payload): {total:.1f} kg. Link 1's mass and most of its "
       "inertia are invisible to the dynamics (only ZZR1 is); its values come from the prior.")
     w("")
-    w("Bounds active at the solution: " + (", ".join(active_bounds(res, tables)) or "none") + ".")
+    w("Bounds active at the solution: " + (", ".join(active_bounds(res, sets.tables)) or "none") + ".")
     w("")
     w("Standard parameters per link about the link-frame origin, pinocchio order "
       "[M, MX, MY, MZ, XX, XY, YY, XZ, YZ, ZZ] (kg, kg m, kg m²), link 6 with payload:")
@@ -270,17 +277,16 @@ def _link_bodies(w: Callable[[str], None], res: FitResult, tables: dict,
     w("")
 
 
-def _workspace(w: Callable[[str], None], res: FitResult, tables: dict,
-               checks: dict[str, object]) -> None:
+def _workspace(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+               sets: _Sets) -> None:
     """Section 5: the workspace checks."""
-    p = res.params
     w("## 5. Workspace checks (20 000 random postures within the joint limits)")
     w("")
     ws = checks
     w(f"- Smallest eigenvalue of M_L, nominal set: **{ws['min_eig_nominal']:.5f} kg m²** "
       f"(at q = {np.round(ws['q_min_eig_deg'], 1).tolist()}°); it is essentially the spin "
       "inertia of flange and payload about z6 (ZZ6 = "
-      f"{p.pi['ZZ6']:.4f} kg m²).")
+      f"{sets.p.pi['ZZ6']:.4f} kg m²).")
     w(f"- Table 3 'before': indefinite at {100 * ws['indef_before']:.1f} % of the postures; "
       f"'after': at {100 * ws['indef_after']:.1f} % (smallest eigenvalue at the identification "
       f"posture {ws['id_min_eig_after']:.4f} kg m²).")
@@ -291,10 +297,9 @@ def _workspace(w: Callable[[str], None], res: FitResult, tables: dict,
     w("")
 
 
-def _deviations(w: Callable[[str], None], res: FitResult, tables: dict,
-                checks: dict[str, object]) -> None:
+def _deviations(w: Callable[[str], None], res: FitResult, checks: dict[str, object],
+                sets: _Sets) -> None:
     """Section 6: why the set deviates from the paper."""
-    after = table3(tables, "after")
     w("## 6. Why the set deviates from the paper")
     w("")
     w("- **The six ZZ terms** of Table 3 'after opt.' came out of an unconstrained nonlinear "
@@ -304,7 +309,7 @@ def _deviations(w: Callable[[str], None], res: FitResult, tables: dict,
     w("- **XXR5** = −0.152 is unattainable: XXR5 + ZZR5 = 2 YY6 + (XX5 + ZZ5 − YY5) ≥ 2 YY6 "
       f"≥ 2 · 2.5 kg · z_p² ≈ {2 * PAYLOAD_MASS * res.payload_z**2:.3f} kg m² with the payload "
       "beyond the flange (triangle inequality of link 5), while Table 3 has "
-      f"{after.pi['XXR5'] + after.pi['ZZR5']:.3f}.")
+      f"{sets.after.pi['XXR5'] + sets.after.pi['ZZR5']:.3f}.")
     w("- **ZZR5, ZZ6**: a 2.5 kg payload on the z6 axis beyond the flange gives ZZR5 ≥ "
       "2.5 z_p² ≈ 0.04–0.06 kg m² and a small ZZ6 (a compact payload spins easily), against "
       "the paper's ZZR5 = 0.0094 and ZZ6 = 0.0131. The small ZZ6 sets the smallest eigenvalue of "
