@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import SHARED, fmu_path
-from ejcosim.controller_model import (
+from loop_helpers import (
     REF_NAMES,
     closed_loop,
     constant_reference,

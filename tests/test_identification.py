@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 from conftest import ROOT
+from ejcosim import control_law as cl
 from ejcosim.fmu import FMU
 from ejcosim.identification import (
     acquire,
@@ -213,7 +214,8 @@ def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> No
     lg = result.logs["step_joint2"]
     setup = elastic.setup_from(TRUTH, lg)
     sim = sm.Simulator(compiled=False)
-    y = sim.run(lg["theta_M"][0], lg["q_ref"] / TRUTH.array("n_G"), elastic.p_vector(TRUTH), setup.vector())
+    y = sim.run(lg["theta_M"][0], lg["u"][0], lg["q_ref"] / TRUTH.array("n_G"), elastic.p_vector(TRUTH),
+                setup.vector())
     w = lg.omega_M()
     rel = np.sqrt(np.mean((y[:, 1] - w[:, 1]) ** 2)) / np.sqrt(np.mean(w[:, 1] ** 2))
     du = np.sqrt(np.mean((y[:, 6:] - lg["u"]) ** 2, axis=0))
@@ -222,25 +224,22 @@ def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> No
 
 
 def test_sensitivities_match_finite_differences() -> None:
-    setup = sm.Setup(
-        TRUTH.pi_vector(),
-        TRUTH.array("n_G"),
-        TRUTH.array("e"),
-        np.full(6, 20.0),
-        np.full(6, 0.3),
-        np.full(6, 0.015),
-        np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]),
-    )
+    n_g = TRUTH.array("n_G")
+    gains = cl.gain_vector(0.00025, np.full(6, 20.0), np.full(6, 0.3), np.full(6, 0.015),
+                           np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]), np.zeros(6), n_g, tvfb=False, ff1=False)
+    setup = sm.Setup(TRUTH.pi_vector(), n_g, TRUTH.array("e"), gains)
     c, p = setup.vector(), elastic.p_vector(TRUTH)
     n = 600
-    th_mr = np.tile(ID_POSTURE / TRUTH.array("n_G"), (n, 1))
+    th_mr = np.tile(ID_POSTURE / n_g, (n, 1))
     th_mr[200:, 1] += 50.0 * np.arange(n - 200) * 0.00025  # a velocity step on joint 2
+    model = cl.model_from_values(validate.fmu_values(TRUTH))
+    u0 = n_g * TRUTH.array("k_G") * (ID_POSTURE - cl.static_equilibrium(model, ID_POSTURE)) / TRUTH.array("e")
     sim = sm.Simulator(compiled=False)
-    y, dy = sim.run_sens(th_mr[0], th_mr, p, c)
+    y, dy = sim.run_sens(th_mr[0], u0, th_mr, p, c)
     for k in (1, 7, 13, 25, 31, 37):
         h = 1e-6 * p[k]
-        yp = sim.run(th_mr[0], th_mr, p + h * np.eye(sm.NP)[k], c)
-        ym = sim.run(th_mr[0], th_mr, p - h * np.eye(sm.NP)[k], c)
+        yp = sim.run(th_mr[0], u0, th_mr, p + h * np.eye(sm.NP)[k], c)
+        ym = sim.run(th_mr[0], u0, th_mr, p - h * np.eye(sm.NP)[k], c)
         fd = (yp - ym) / (2 * h)
         # (finite differences straddle the stick–slip mode switches: agreement to 1 %)
         assert np.max(np.abs(fd - dy[:, :, k])) <= 1e-2 * np.max(np.abs(dy[:, :, k])), sm.P_NAMES[k]
@@ -251,6 +250,7 @@ def test_compiled_and_interpreted_simulators_agree(result: pipeline.Result) -> N
     setup = elastic.setup_from(result.start, lg)
     args = (
         lg["theta_M"][0],
+        lg["u"][0],
         lg["q_ref"][:800] / TRUTH.array("n_G"),
         elastic.p_vector(result.start),
         setup.vector(),

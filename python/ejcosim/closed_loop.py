@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
-from .model import symbolic
+from . import control_law as cl
+from .model.linear import linear_plant
 from .model.paramsets import PlantParameters
 
 NJ = 6
@@ -46,35 +47,6 @@ class Gains:
     lpf5_in_observer: bool = True  #: filter the observer's joint-5 correction too
     observer_substeps: int = 1  #: RK4 sub-steps of the observer per sample
     tvfb: bool = True  #: TVFB on
-
-
-def linear_plant(p: PlantParameters, q: np.ndarray, gravity: float = 9.81) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous (A 24×24, B 24×6) of eqs. (1)-(2) linearised at rest at link posture q (rad).
-
-    State [θ_M, θ̇_M, θ_L, θ̇_L]; input u (V). Coulomb friction is left out; c_L vanishes to first
-    order at rest; the gravity stiffness ∂g_L/∂θ_L is kept.
-    """
-    f = symbolic.functions()
-    pi = p.pi_vector()
-    ml = np.array(f["mass"](q, pi))
-    dg = np.array(f["gravity_jacobian"](q, pi, gravity))
-    m_m, k, n = p.array("m_M"), p.array("k_G"), p.array("n_G")
-    d_m, d_l, d_g, e = p.array("d_M"), p.array("d_L"), p.array("d_G"), p.array("e")
-    K, Dg = np.diag(k), np.diag(d_g)
-    # tau_G = K (n th_M - th_L) + D_G (n w_M - w_L)
-    tg = np.hstack([K @ np.diag(n), Dg @ np.diag(n), -K, -Dg])  # 6 × 24
-    a = np.zeros((24, 24))
-    a[0:6, 6:12] = np.eye(NJ)
-    a[12:18, 18:24] = np.eye(NJ)
-    a[6:12] = -np.diag(n / m_m) @ tg
-    a[6:12, 6:12] -= np.diag(d_m / m_m)
-    mi = np.linalg.inv(ml)
-    a[18:24] = mi @ tg
-    a[18:24, 12:18] -= mi @ dg
-    a[18:24, 18:24] -= mi @ np.diag(d_l)
-    b = np.zeros((24, NJ))
-    b[6:12] = np.diag(e / m_m)
-    return a, b
 
 
 def _rk4_map(a: np.ndarray, b: np.ndarray, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -113,49 +85,39 @@ def closed_loop_matrix(plant: PlantParameters, observer: PlantParameters, q: np.
 def closed_loop_matrices(plant: PlantParameters, observer: PlantParameters, q: np.ndarray,
                          g: Gains) -> tuple[np.ndarray, np.ndarray]:
     """(A_cl, B_r): z+ = A_cl z + B_r δθ_MR, with δθ_MR (6, rad) the deviation of the motor-angle
-    reference used in the sample (feedforward off: the servo (6) alone sees the reference)."""
+    reference used in the sample (feedforward off: the servo (6) alone sees the reference).
+
+    The controller's part is the Jacobian of the one sample law (:mod:`ejcosim.control_law`);
+    the plant and the observer are the discretised :func:`linear_plant`."""
     ap, bp = linear_plant(plant, q)
     ao, bo = linear_plant(observer, q)
     phi_p, gam_p = _zoh(ap, bp, g.Ts)
     phi_o, gam_o = _rk4_map(ao, bo, g.Ts, g.observer_substeps)
-    n = observer.array("n_G")
-    a5 = np.exp(-2 * np.pi * g.lpf5_fc * g.Ts) if g.lpf5_fc > 0 else 0.0
-
-    def step(z: np.ndarray, r: np.ndarray) -> np.ndarray:
-        xp, prev, iv, xo, io = z[XP], z[PREV], z[IV], z[XO], z[IO]
-        th_m = xp[0:6]
-        w = (th_m - prev) / g.Ts
-        v_mr = g.k_PP * (r - th_m)  # deviation of k_PP (th_MR - th_M)
-        iv_new = iv + g.Ts * (v_mr - w)
-        us = g.k_PV * (g.k_FV * v_mr + iv_new / g.t_IV - w)
-        tv = -g.k_TV * (xo[18:24] / n - xo[6:12]) if g.tvfb else np.zeros(NJ)
-        u = us + tv
-        l5 = z[L5]
-        if g.lpf5_fc > 0:
-            l5 = a5 * z[L5] + (1 - a5) * u[J5]
-            u = u.copy()
-            u[J5] = l5
-        err = w - xo[6:12]
-        io_new = io + g.Ts * err
-        corr = g.k_PV * (err + io_new / g.t_IV)
-        l5o = z[L5O]
-        if g.lpf5_in_observer and g.lpf5_fc > 0:
-            l5o = a5 * z[L5O] + (1 - a5) * corr[J5]
-            corr = corr.copy()
-            corr[J5] = l5o
-        out = np.empty(NZ)
-        out[XO] = phi_o @ xo + gam_o @ (corr + u)
-        out[XP] = phi_p @ xp + gam_p @ u
-        out[PREV] = th_m
-        out[IV] = iv_new
-        out[IO] = io_new
-        out[L5], out[L5O] = l5, l5o
-        return out
-
-    zero_r, zero_z = np.zeros(NJ), np.zeros(NZ)
-    a = np.column_stack([step(e, zero_r) for e in np.eye(NZ)])
-    b = np.column_stack([step(zero_z, e) for e in np.eye(NJ)])
-    return a, b
+    gv = cl.gain_vector(g.Ts, g.k_PP, g.k_FV, g.t_IV, g.k_PV, g.k_TV, observer.array("n_G"), g.lpf5_fc,
+                        g.lpf5_in_observer, tvfb=g.tvfb, ff1=False)
+    jm, jx, jt, jr = cl.jacobians(gv)
+    # the law's memory entries that are loop states, and where they sit in z
+    mem = ((cl.M_PREV, PREV), (cl.M_IV, IV), (cl.M_IOBS, IO), (cl.M_L5, L5), (cl.M_L5O, L5O))
+    sel = np.zeros((cl.NM, NZ))  # memory = sel @ z (the reference-only entries are 0 here)
+    for a, b in mem:
+        sel[a, b] = np.eye(NJ) if isinstance(a, slice) else 1.0
+    xo, th = np.zeros((24, NZ)), np.zeros((NJ, NZ))
+    xo[:, XO] = np.eye(24)
+    th[:, XP.start:XP.start + NJ] = np.eye(NJ)
+    law_z = jm @ sel + jx @ xo + jt @ th  # rows [u, memory, tau_obs] as functions of z
+    u_z, m_z, tobs_z = law_z[:NJ], law_z[NJ:NJ + cl.NM], law_z[NJ + cl.NM:]
+    u_r, m_r, tobs_r = jr[:NJ], jr[NJ:NJ + cl.NM], jr[NJ + cl.NM:]
+    a_cl, b_r = np.zeros((NZ, NZ)), np.zeros((NZ, NJ))
+    a_cl[XP, XP] = phi_p
+    a_cl[XP] += gam_p @ u_z
+    b_r[XP] = gam_p @ u_r
+    a_cl[XO, XO] = phi_o
+    a_cl[XO] += gam_o @ tobs_z
+    b_r[XO] = gam_o @ tobs_r
+    for a, b in mem:
+        a_cl[b] = m_z[a]
+        b_r[b] = m_r[a]
+    return a_cl, b_r
 
 
 @dataclass

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import control_law as cl
 from ..model import symbolic
 from ..model.geometry import JOINT_LIMITS, NJ
 from ..model.parameters import ALL_BASE_NAMES
@@ -85,20 +86,30 @@ def experiments_from_logs(logs: dict[str, Log]) -> list[Experiment]:
     return out
 
 
-def setup_from(params: PlantParameters, log: Log) -> sm.Setup:
-    """The simulator's fixed part: link parameters of ``params``, gains and drive data of ``log``."""
+def controller_values(log: Log) -> dict:
+    """The parameters of the controller that ran a closed-loop log: ``meta["controller"]`` (read
+    from the controller FMU or its .ssv when the experiment ran), else the log's flat gain entries
+    (``k_PP``, ``k_FV``, ``t_IV``, ``k_PV``, ``lpf5_fc``, ``enable_*``: the older CSV layout)."""
     m = log.meta
-    return sm.Setup(
-        params.pi_vector(),
-        np.asarray(m["n_G"], float),
-        np.asarray(m["e"], float),
-        np.asarray(m["k_PP"], float),
-        np.asarray(m["k_FV"], float),
-        np.asarray(m["t_IV"], float),
-        np.asarray(m["k_PV"], float),
-        float(m.get("lpf5_fc", 100.0)),
-        log.Ts,
-    )
+    if "controller" in m:
+        return dict(m["controller"])
+    need = ("k_PP", "k_FV", "t_IV", "k_PV", "n_G")
+    missing = [k for k in need if k not in m]
+    if missing:
+        raise KeyError(f"log {m.get('kind', '?')}: no controller parameters (meta 'controller' or {missing})")
+    return {
+        "Ts": log.Ts, **{k: m[k] for k in need}, "k_TV": [0.0] * NJ, "lpf5_fc": m.get("lpf5_fc", 100.0),
+        "enable_TVFB": m.get("enable_TVFB", False), "enable_FF": m.get("enable_FF1", False),
+        "enable_FF1": m.get("enable_FF1", False), "enable_FF2": m.get("enable_FF2", False),
+    }
+
+
+def setup_from(params: PlantParameters, log: Log) -> sm.Setup:
+    """The simulator's fixed part: link parameters of ``params``, drive data (n_G, e) and the
+    gains of the controller that ran ``log`` (:func:`controller_values`)."""
+    m = log.meta
+    gains = cl.gains_from_values(controller_values(log), where=f"log {m.get('kind', '?')}")
+    return sm.Setup(params.pi_vector(), np.asarray(m["n_G"], float), np.asarray(m["e"], float), gains)
 
 
 def p_vector(params: PlantParameters) -> np.ndarray:
@@ -146,13 +157,13 @@ def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
     for exp in _W["exps"]:
         k, wrow = _weights(len(exp.th_mr), dec, ts, r)
         if sens:
-            y, dy = sim.run_sens(exp.th_m0, exp.th_mr, p, c)
+            y, dy = sim.run_sens(exp.th_m0, exp.u[0], exp.th_mr, p, c)
             res = _residual(exp, y, k, wrow)
             jac = (dy[k] * wrow[None, :, None]).reshape(-1, sm.NP)
             rv = res.reshape(-1)
             out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv)))
         else:
-            y = sim.run(exp.th_m0, exp.th_mr, p, c)
+            y = sim.run(exp.th_m0, exp.u[0], exp.th_mr, p, c)
             rv = _residual(exp, y, k, wrow).reshape(-1)
             out.append((float(rv @ rv), None, None, len(rv)))
     return out

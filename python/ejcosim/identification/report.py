@@ -157,7 +157,7 @@ def simulate_steps(
     sim = sm.Simulator(compiled=compiled)
     c = setup.vector()
     p = elastic.p_vector(params)
-    return {x.name: sim.run(x.th_m0, x.th_mr, p, c) for x in exps}
+    return {x.name: sim.run(x.th_m0, x.u[0], x.th_mr, p, c) for x in exps}
 
 
 def fig_steps(res: Result, sims: dict[str, dict[str, np.ndarray]], path: Path) -> Path:

@@ -1,13 +1,10 @@
 """The closed-loop simulator of step 4, in CasADi, with exact parameter sensitivities.
 
-It reproduces one control sample of the MotionController FMU (``fmu_src/MotionController/model.c``,
-``sample()``) with TVFB and feedforward off — the identification runs' set-up — and the plant
-(eqs. 1–2) over the sample:
+It runs one control sample of the MotionController — the sample law written once in
+:mod:`ejcosim.control_law`, with the gains of the controller that ran the experiments (TVFB and
+feedforward off: the identification runs' set-up) — and the plant (eqs. 1–2) over the sample:
 
-* measured velocity w = (θ_M − θ_M,prev)/Ts (0 at the first sample);
-* FF–I–P servo (6): v_MR = k_PP (θ_MR − θ_M), I_v += Ts (v_MR − w),
-  u = k_PV (k_FV v_MR + I_v/t_IV − w); joint 5's command through the step-invariant first-order
-  low-pass (``lpf5_fc``) as in the FMU;
+* the law: measured velocity w = (θ_M − θ_M,prev)/Ts, FF–I–P servo (6), joint 5's low-pass;
 * the plant over [t, t + Ts] with u held: ``n_sub`` classical RK4 steps of eqs. (1)–(2) with the
   link dynamics M_L, c_L + g_L of :func:`ejcosim.model.symbolic.functions` — the expressions the
   FMUs' C code is generated from.
@@ -22,12 +19,15 @@ identified f_M by 5–15 %.) Other deliberate differences from the FMUs, measure
 the encoder is not quantised; one RK4 step per sample instead of the plant's four.
 
 State per experiment (37): plant [θ_M, θ̇_M, θ_L, θ̇_L] (24), θ_M of the previous sample (6),
-the servo integral I_v (6), joint 5's filter state (1). The initial state is the controller's
-steady start (SPEC 4.5): links at rest in the sagged equilibrium K_G (q0 − θ_L) = g_L(θ_L) (three
-Newton steps, differentiable), the integrator holding the gear torque.
+the servo integral I_v (6), joint 5's filter state (1). The initial state is the one the log
+starts in (:func:`initial_state`): the plant at rest in the sagged equilibrium K_G (q0 − θ_L) =
+g_L(θ_L) of the parameters (three Newton steps, differentiable), the controller in its steady
+start with the integral that produced the logged first command — the controller's own model's
+hold torque, which differs from the plant's when the controller's model is not the truth.
 
 Parameters ``p`` (42, :data:`P_NAMES`): ZZR1, ZZR2, ZZR3, ZZR4, ZZR5, ZZ6, then m_M, k_G, d_M,
-d_L, d_G, f_M (6 each). Constants ``c``: the other link base parameters, n_G, e, the gains.
+d_L, d_G, f_M (6 each). Constants ``c``: the other link base parameters, n_G, e (drive data), the
+controller's gains (:class:`Setup`).
 
 Sensitivities: the sample map's derivative is propagated exactly (internal differentiation of
 RK4): the right-hand side's Jacobians with respect to state, input and parameters come from one
@@ -49,6 +49,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .. import control_law as cl
 from ..model import symbolic
 from ..model.geometry import GRAVITY, NJ
 from ..model.parameters import ALL_BASE_NAMES, NPI
@@ -62,49 +63,39 @@ ZZ_INDEX = tuple(ALL_BASE_NAMES.index(z) for z in ZZ_NAMES)
 NX = 24  #: plant states
 NZ = 37  #: plant + controller states
 NY = 12  #: outputs per sample: measured velocity w (6), command u (6)
-#: Layout of the constant vector c.
-C_PI, C_NG, C_E, C_KPP, C_KFV, C_TIV, C_KPV = (
-    slice(0, 36),
-    slice(36, 42),
-    slice(42, 48),
-    slice(48, 54),
-    slice(54, 60),
-    slice(60, 66),
-    slice(66, 72),
-)
-C_A5, C_TS = 72, 73
-NC = 74
+#: Layout of the constant vector c: link base parameters (the ZZ slots unused), the plant's gear
+#: ratios and torque coefficients (drive data), the gains of the controller that ran
+#: (:func:`ejcosim.control_law.gain_vector`).
+C_PI, C_NG, C_E = slice(0, 36), slice(36, 42), slice(42, 48)
+C_G = slice(48, 48 + cl.NG)
+C_TS = 48 + cl.G_TS
+NC = 48 + cl.NG
 
 
 @dataclass(frozen=True)
 class Setup:
     """The fixed part of the simulator: link base parameters (36; the ZZ slots are overwritten by
-    p), gear ratios, torque coefficients and the servo gains (Table 2 names)."""
+    p), gear ratios and torque coefficients (drive data), and the gain vector of the controller
+    that ran the experiments (:func:`ejcosim.control_law.gain_vector`; TVFB and τ_FF1 must be off,
+    as in the step tests: the simulator has no observer and no feedforward)."""
 
     pi: np.ndarray
     n_G: np.ndarray
     e: np.ndarray
-    k_PP: np.ndarray
-    k_FV: np.ndarray
-    t_IV: np.ndarray
-    k_PV: np.ndarray
-    lpf5_fc: float = 100.0
-    Ts: float = 0.00025
+    gains: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.gains[cl.G_TVFB] or self.gains[cl.G_FF1]:
+            raise ValueError("the step-4 simulator models the servo alone: the experiments must run with "
+                             "enable_TVFB and enable_FF off")
+
+    @property
+    def Ts(self) -> float:
+        """Control period (s)."""
+        return float(self.gains[cl.G_TS])
 
     def vector(self) -> np.ndarray:
-        a5 = float(np.exp(-2 * np.pi * self.lpf5_fc * self.Ts)) if self.lpf5_fc > 0 else 0.0
-        return np.concatenate(
-            [
-                self.pi,
-                self.n_G,
-                self.e,
-                self.k_PP,
-                self.k_FV,
-                self.t_IV,
-                self.k_PV,
-                [a5, self.Ts],
-            ]
-        )
+        return np.concatenate([self.pi, self.n_G, self.e, self.gains])
 
 
 def _unpack(p: ca.SX, c: ca.SX) -> dict[str, ca.SX]:
@@ -178,21 +169,22 @@ def friction_modes(x: ca.SX, u: ca.SX, p: ca.SX, c: ca.SX) -> tuple[ca.SX, ca.SX
 
 
 def _controller(z: ca.SX, th_mr: ca.SX, c: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """One sample of the servo: (u (6), next controller state (13), outputs y = [w, u] (12))."""
+    """One sample of the controller (:func:`ejcosim.control_law.sample`, observer and feedforward
+    unused): (u (6), next controller state (13), outputs y = [w, u] (12))."""
     th_m, prev, iv, l5 = z[0:6], z[24:30], z[30:36], z[36]
-    ts = c[C_TS]
-    w = (th_m - prev) / ts
-    v_mr = c[C_KPP] * (th_mr - th_m)
-    iv1 = iv + ts * (v_mr - w)
-    us = c[C_KPV] * (c[C_KFV] * v_mr + iv1 / c[C_TIV] - w)
-    a5 = c[C_A5]
-    l5n = a5 * l5 + (1 - a5) * us[4]
-    u = ca.vertcat(us[0:4], l5n, us[5])
-    return u, ca.vertcat(th_m, iv1, l5n), ca.vertcat(w, u)
+    zero = ca.SX.zeros(NJ)
+    mem = ca.vertcat(iv, zero, zero, zero, prev, l5, 0.0, 1.0)
+    res = cl.sample()(mem, ca.SX.zeros(4 * NJ), th_m, zero, th_mr, zero, zero, c[C_G])
+    u, m1 = res[0], res[1]
+    w = res[2 + cl.OUTPUTS.index("omega_M_meas")]
+    return u, ca.vertcat(m1[cl.M_PREV], m1[cl.M_IV], m1[cl.M_L5]), ca.vertcat(w, u)
 
 
-def initial_state(th_m0: ca.SX, p: ca.SX, c: ca.SX, newton: int = 3) -> ca.SX:
-    """Steady start (37): links sagged at rest, motors at θ_M0, integrator holding the gear torque."""
+def initial_state(th_m0: ca.SX, u0: ca.SX, th_mr0: ca.SX, p: ca.SX, c: ca.SX, newton: int = 3) -> ca.SX:
+    """The state (37) the log starts in: the plant at rest in the sagged equilibrium
+    K_G (n_G θ_M0 − θ_L) = g_L(θ_L) of the set ``p`` (three Newton steps, differentiable), the
+    controller in its steady start with the servo integral that made the logged first command
+    ``u0`` (V) from θ_M0 and the first reference θ_MR0 (its own model's hold torque, whatever p)."""
     d = _unpack(p, c)
     f = symbolic.functions()
     n = d["n"]
@@ -204,12 +196,13 @@ def initial_state(th_m0: ca.SX, p: ca.SX, c: ca.SX, newton: int = 3) -> ca.SX:
         res = d["k_G"] * (q0 - th_l) - g
         jac = -ca.diag(d["k_G"]) - jg
         th_l = th_l - ca.solve(jac, res)
-    tau_g = d["k_G"] * (q0 - th_l)
-    u_hold = n * tau_g / d["e"]
-    ki = c[C_KPV] / c[C_TIV]
-    iv = u_hold / ki
-    z = ca.vertcat(th_m0, ca.SX.zeros(6), th_l, ca.SX.zeros(6), th_m0, iv, u_hold[4])
-    return z
+    gn = c[C_G]
+    ts, kpv, tiv = gn[cl.G_TS], gn[cl.G_KPV], gn[cl.G_TIV]
+    v_mr = gn[cl.G_KPP] * (th_mr0 - th_m0)
+    c1 = kpv * (gn[cl.G_KFV] * v_mr + ts * v_mr / tiv)  # the first command less k_PV I_v0 / t_IV
+    a = ca.vertcat(ca.SX.zeros(4), gn[cl.G_A5] * gn[cl.G_LPF], 0.0)  # joint 5's filter pole
+    iv = (u0 - (1 - a) * c1) * tiv / kpv  # u0 = k_PV I_v0 / t_IV + (1 - a) c1 (steady start)
+    return ca.vertcat(th_m0, ca.SX.zeros(6), th_l, ca.SX.zeros(6), th_m0, iv, (kpv * iv / tiv)[4])
 
 
 class Functions:
@@ -233,9 +226,9 @@ class Functions:
         self.ctrl = ca.Function(
             "ej_ctrl", [z, th_mr, c], [uu, zc, y, ca.jacobian(uu, z), ca.jacobian(zc, z), ca.jacobian(y, z)]
         )
-        th0 = ca.SX.sym("th0", NJ)
-        z0 = initial_state(th0, p, c)
-        self.init = ca.Function("ej_init", [th0, p, c], [z0, ca.jacobian(z0, p)], {"cse": True})
+        th0, u0, thr0 = ca.SX.sym("th0", NJ), ca.SX.sym("u0", NJ), ca.SX.sym("thr0", NJ)
+        z0 = initial_state(th0, u0, thr0, p, c)
+        self.init = ca.Function("ej_init", [th0, u0, thr0, p, c], [z0, ca.jacobian(z0, p)], {"cse": True})
         self.n_sub = n_sub
         self.sample, self.sample_sens = self._sample_functions()
 
@@ -325,7 +318,7 @@ def _source_key(n_sub: int, flags: str) -> str:
     """Hash of everything the generated C depends on: this module, the symbolic robot model,
     CasADi's version, the sub-steps and the compiler flags."""
     h = hashlib.sha256()
-    for f in (Path(__file__), Path(symbolic.__file__)):
+    for f in (Path(__file__), Path(symbolic.__file__), Path(cl.__file__)):
         h.update(f.read_bytes())
     h.update(f"{ca.__version__}|{n_sub}|{flags}".encode())
     return h.hexdigest()[:16]
@@ -403,9 +396,11 @@ class Simulator:
     def _chunks(self, n: int) -> list[tuple[int, int]]:
         return [(a, min(a + self.CHUNK, n)) for a in range(0, n, self.CHUNK)]
 
-    def run(self, th_m0: np.ndarray, th_mr: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """Outputs y (N × 12: w, u) for references θ_MR (N × 6, rad, motor side)."""
-        z = self.init(th_m0, p, c)[0]
+    def run(self, th_m0: np.ndarray, u0: np.ndarray, th_mr: np.ndarray, p: np.ndarray,
+            c: np.ndarray) -> np.ndarray:
+        """Outputs y (N × 12: w, u) for references θ_MR (N × 6, rad, motor side), from the state
+        the log starts in (motor angles θ_M0, first command u0; :func:`initial_state`)."""
+        z = self.init(th_m0, u0, th_mr[0], p, c)[0]
         ys = []
         for a, b in self._chunks(len(th_mr)):
             m = b - a
@@ -417,10 +412,10 @@ class Simulator:
         return np.hstack(ys).T
 
     def run_sens(
-        self, th_m0: np.ndarray, th_mr: np.ndarray, p: np.ndarray, c: np.ndarray
+        self, th_m0: np.ndarray, u0: np.ndarray, th_mr: np.ndarray, p: np.ndarray, c: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Outputs y (N × 12) and their sensitivities dy/dp (N × 12 × 42)."""
-        z, s = self.init(th_m0, p, c)
+        """Outputs y (N × 12) and their sensitivities dy/dp (N × 12 × 42); see :meth:`run`."""
+        z, s = self.init(th_m0, u0, th_mr[0], p, c)
         ys, dys = [], []
         for a, b in self._chunks(len(th_mr)):
             m = b - a

@@ -31,13 +31,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg as sla
 
 from .geometry import NJ
-from .parameters import base_to_standard
+from .linear import link_matrices
 from .paramsets import PlantParameters
-from .pinocchio_reference import build_model
 
 #: Identification posture of the paper (rad): joint 2 at 90°, the others at 0°.
 ID_POSTURE: np.ndarray = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
@@ -46,48 +44,6 @@ ID_POSTURE: np.ndarray = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
 PAPER_FREQUENCIES: dict[str, float] = {
     "f_Z1": 14.0, "f_P1": 22.0, "f_Z2": 11.0, "f_P2": 19.0, "f_Z3": 32.0, "f_Z5": 55.0,
 }
-
-_MODEL: tuple[pin.Model, pin.Data] | None = None
-
-
-def _model() -> tuple[pin.Model, pin.Data]:
-    global _MODEL
-    if _MODEL is None:
-        model, _ = build_model()
-        _MODEL = (model, model.createData())
-    return _MODEL
-
-
-def _regressor(q: np.ndarray, qdd: np.ndarray, gravity: bool) -> np.ndarray:
-    model, data = _model()
-    g0 = model.gravity.linear.copy()
-    if not gravity:
-        model.gravity.linear = np.zeros(3)
-    try:
-        return pin.computeJointTorqueRegressor(model, data, q, np.zeros(NJ), qdd).copy()
-    finally:
-        model.gravity.linear = g0
-
-
-def link_matrices(pi: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Link inertia ``M_L(q)`` (6×6, kg m²) and gravity stiffness ``dg_L/dq`` (6×6, N m/rad).
-
-    ``pi``: the 36 base parameters (ALL_BASE_NAMES order). Both come from pinocchio's joint
-    torque regressor; the gravity stiffness by a 4-point central difference (h = 1e-3 rad,
-    truncation error ~1e-12 relative), symmetrised.
-    """
-    q = np.asarray(q, dtype=float)
-    std = base_to_standard(np.asarray(pi, dtype=float)).reshape(-1)
-    m = np.column_stack([_regressor(q, e, gravity=False) @ std for e in np.eye(NJ)])
-    h = 1e-3
-    z = np.zeros(NJ)
-    cols = []
-    for e in np.eye(NJ):
-        g = [_regressor(q + s * h * e, z, gravity=True) @ std for s in (-2, -1, 1, 2)]
-        cols.append((g[0] - 8 * g[1] + 8 * g[2] - g[3]) / (12 * h))
-    dg = np.column_stack(cols)
-    return 0.5 * (m + m.T), 0.5 * (dg + dg.T)
-
 
 def _signed_hz(lam: np.ndarray) -> np.ndarray:
     lam = np.asarray(lam, dtype=float)

@@ -1,8 +1,9 @@
-"""Python helpers around the MotionController FMU: a smooth test reference, a minimal
-Gauss–Seidel closed loop (trajectory → controller → plant) and an independent evaluation of the
-rigid-joint feedforward τ_FF2 (eq. 12) with pinocchio.
+"""Test helpers around the MotionController FMU: a smooth test reference, a minimal Gauss–Seidel
+plant + controller loop on two FMU instances the test holds (so that it can set, read and step
+each one directly between samples, which the real master, ejcosim.master, does not expose), and
+an independent evaluation of the rigid-joint feedforward τ_FF2 (eq. 12) with pinocchio.
 
-These are for tests and quick studies; the project's real master is separate. Units are SI
+Test code only (moved here from the package). Units are SI
 (rad, rad/s, …, V); arrays are indexed by joint 1…6 as ``[..., 0:6]``.
 """
 
@@ -12,16 +13,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-
-from .fmu import FMU
-from .model.parameters import ALL_BASE_NAMES
-from .model.pinocchio_reference import PinocchioArm
+from ejcosim.fmu import FMU
+from ejcosim.model.pinocchio_reference import PinocchioArm
 
 NJ = 6
 #: Reference inputs of the controller, in derivative order (link side).
 REF_NAMES: tuple[str, ...] = ("q_ref", "qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")
-#: Model parameter arrays shared by plant and controller (same names in both FMUs).
-JOINT_PARAMETERS: tuple[str, ...] = ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M", "n_G", "e")
 
 
 def poly7(t: np.ndarray | float, T: float) -> np.ndarray:
@@ -62,12 +59,6 @@ def constant_reference(q0: Sequence[float]) -> Callable[[float], np.ndarray]:
     r = np.zeros((5, NJ))
     r[0] = np.asarray(q0, dtype=float)
     return lambda t: r
-
-
-def copy_model_parameters(src: FMU, dst: FMU) -> None:
-    """Sets the controller's (or plant's) model parameters to those of another FMU (same names)."""
-    values = {n: src.get(n) for n in (*JOINT_PARAMETERS, *ALL_BASE_NAMES, "gravity")}
-    dst.set(values)
 
 
 @dataclass
