@@ -7,6 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import SHARED, fmu_path
+from ejcosim.fmu import FMU, FMUError
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import load_paper_tables, table3
+from ejcosim.model.pinocchio_reference import PinocchioArm
 from loop_helpers import (
     REF_NAMES,
     closed_loop,
@@ -15,10 +19,6 @@ from loop_helpers import (
     rigid_feedforward,
     start_loop,
 )
-from ejcosim.fmu import FMU, FMUError
-from ejcosim.model.parameters import ALL_BASE_NAMES
-from ejcosim.model.paramsets import load_paper_tables, table3
-from ejcosim.model.pinocchio_reference import PinocchioArm
 
 TS = 0.00025
 NJ = 6

@@ -226,7 +226,8 @@ def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> No
 def test_sensitivities_match_finite_differences() -> None:
     n_g = TRUTH.array("n_G")
     gains = cl.gain_vector(0.00025, np.full(6, 20.0), np.full(6, 0.3), np.full(6, 0.015),
-                           np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]), np.zeros(6), n_g, tvfb=False, ff1=False)
+                           np.array([0.36, 0.36, 0.1, 0.1, 0.05, 0.02]), np.zeros(6), n_g,
+                           tvfb=False, ff1=False)
     setup = sm.Setup(TRUTH.pi_vector(), n_g, TRUTH.array("e"), gains)
     c, p = setup.vector(), elastic.p_vector(TRUTH)
     n = 600
