@@ -128,6 +128,12 @@ def main(argv: list[str] | None = None) -> int:
     ssp_cli.add_simulate_arguments(s)
     ssp_cli.add_arguments(sub)
     identify_cli.add_arguments(sub.add_parser("identify", help=identify_cli.HELP))
+    pr = sub.add_parser("perturb-robot",
+                        help="write a seeded, physically consistent variant of the nominal robot")
+    pr.add_argument("--seed", type=int, required=True, help="seed of the variant")
+    pr.add_argument("--out", type=Path, required=True,
+                    help="the variant's .ssv (its description: .json beside)")
+    pr.add_argument("--ssp-dir", type=Path, default=None, help="folder of the SSP sources (nominal set)")
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
@@ -139,6 +145,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.command == "identify":
         return identify_cli.run(a)
+    if a.command == "perturb-robot":
+        from .model.perturb import main_perturb
+
+        return main_perturb(a.seed, a.out, a.ssp_dir)
     if ssp_cli.handles(a):
         return ssp_cli.run(a)
     if a.command == "simulate":

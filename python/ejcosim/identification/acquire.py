@@ -27,25 +27,68 @@ from typing import Any
 import numpy as np
 import scipy.signal as sig
 
+from .. import paths
 from ..fmu import FMU
-from ..master import ROOT, default_system
+from ..master import default_system
 from ..model.resonances import ID_POSTURE
 from .data import NJ, Log
 
 TS = 0.00025  #: control period of the robot (s)
 TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
 
-#: Table 2 servo gains (the controller's defaults), recorded with every closed-loop log.
-SERVO_DEFAULTS: dict[str, Any] = {
-    "k_PP": [20.0] * 6,
-    "k_FV": [0.3] * 6,
-    "t_IV": [0.015] * 6,
-    "k_PV": [0.36, 0.36, 0.1, 0.1, 0.05, 0.02],
-    "lpf5_fc": 100.0,
-}
-#: Gear ratios and torque coefficients (Table 2): drive data, known to the pipeline.
-N_G = (1 / 121.5, 1 / 120.0, 1 / 100.0, 1 / 82.1667, 1 / 59.5, 1 / 50.0)
-E = (0.318, 0.318, 0.283, 0.226, 0.226, 0.219)
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive's data sheet, known to whoever identifies the robot (not identified): gear ratios
+    n_G (1) and torque coefficients e (N m/V) per joint (default, :meth:`paper`: Table 2), and the
+    gears' catalogue torsional stiffness k_G (N m/rad; default: the paper's Table 3 'after opt.'),
+    used only as step 3's value for a joint whose gear mode step 1 cannot see."""
+
+    n_G: tuple[float, ...] = (1 / 121.5, 1 / 120.0, 1 / 100.0, 1 / 82.1667, 1 / 59.5, 1 / 50.0)
+    e: tuple[float, ...] = (0.318, 0.318, 0.283, 0.226, 0.226, 0.219)
+    k_G: tuple[float, ...] = (53100.0, 42500.0, 33000.0, 28900.0, 4380.0, 2180.0)
+
+    @classmethod
+    def paper(cls) -> Drive:
+        """The paper's Table 2 values (the documented default)."""
+        return cls()
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any], where: str) -> Drive:
+        """From a mapping with ``n_G`` and ``e`` (6 each): a log's meta, a parameter set's values."""
+        try:
+            n_g, e = (tuple(float(x) for x in values[k]) for k in ("n_G", "e"))
+        except KeyError as err:
+            raise KeyError(f"{where}: drive data {err} missing (n_G and e, 6 values each)") from None
+        if len(n_g) != NJ or len(e) != NJ:
+            raise ValueError(f"{where}: n_G and e need {NJ} values each")
+        k_g = tuple(float(x) for x in values.get("k_G_drive", cls.k_G))
+        return cls(n_g, e, k_g)
+
+    @classmethod
+    def from_ssv(cls, path: str | Path) -> Drive:
+        """n_G and e of a parameter set (.ssv)."""
+        from ..model.paramsets import read_ssv
+
+        p = read_ssv(path)
+        return cls(tuple(p.array("n_G")), tuple(p.array("e")))
+
+    def meta(self) -> dict[str, list[float]]:
+        """The log entries of the drive data (``k_G_drive``: the catalogue stiffness)."""
+        return {"n_G": list(self.n_G), "e": list(self.e), "k_G_drive": list(self.k_G)}
+
+
+def controller_parameters(overrides: Mapping[str, Any] | None = None,
+                          fmu_dir: str | Path | None = None) -> dict[str, Any]:
+    """The parameters of the controller that runs an experiment: read back from the
+    MotionController FMU with the experiment's overrides set (:func:`ejcosim.control_law.read_parameters`)."""
+    from ..control_law import read_parameters
+
+    with FMU(fmu_path(MC, fmu_dir)) as f:
+        f.set(dict(overrides or {}))
+        f.slave.setupExperiment(startTime=0.0)
+        f.slave.enterInitializationMode()  # parameters are readable from here on
+        return read_parameters(f)
 
 
 @dataclass(frozen=True)
@@ -67,7 +110,8 @@ class Sensor:
 
 
 def fmu_path(name: str = EJR, fmu_dir: str | Path | None = None) -> Path:
-    return Path(fmu_dir or ROOT / "fmus") / f"{name}.fmu"
+    """The FMU of ``name`` in ``fmu_dir`` (:func:`ejcosim.paths.fmu_path`: option, environment, checkout)."""
+    return paths.fmu_path(name, fmu_dir)
 
 
 def prbs(n: int, clock: int, amplitude: float, order: int = 15, seed: int = 1) -> np.ndarray:
@@ -101,13 +145,15 @@ def prbs_experiment(
     seed: int = 1,
     fmu_dir: str | Path | None = None,
     highpass: float = 2.0,
+    plant: Mapping[str, Any] | None = None,
+    drive: Drive = Drive(),
 ) -> Log:
     """Step 1 on the FMU: ``segments`` records of ``duration`` s each (see :func:`prbs_record`),
     every one from rest at ``q0`` with its own PRBS (seeds ``seed``, ``seed + 1``, …), so that
     the open-loop drift of the gravity-loaded joints stays small; concatenated into one log whose
     ``meta["segments"]`` holds the first sample of each record."""
     logs = [
-        prbs_record(joint, duration, amplitude, clock, q0, sensor, seed + k, fmu_dir, highpass)
+        prbs_record(joint, duration, amplitude, clock, q0, sensor, seed + k, fmu_dir, highpass, plant, drive)
         for k in range(segments)
     ]
     meta = dict(logs[0].meta)
@@ -126,6 +172,8 @@ def prbs_record(
     seed: int = 1,
     fmu_dir: str | Path | None = None,
     highpass: float = 2.0,
+    plant: Mapping[str, Any] | None = None,
+    drive: Drive = Drive(),
 ) -> Log:
     """Step 1 on the FMU: joint ``joint`` (1-based) free, the other five motors braked, at motor
     posture ``q0`` (rad); u = holding current + PRBS (``clock`` samples per bit), open loop.
@@ -140,7 +188,8 @@ def prbs_record(
     brake = [True] * NJ
     brake[j] = False
     with FMU(fmu_path(fmu_dir=fmu_dir)) as f:
-        f.initialize(q0=list(q0), brake=brake, encoder_counts=sensor.encoder_counts)
+        f.initialize(**{**dict(plant or {}), "q0": list(q0), "brake": brake,
+                        "encoder_counts": sensor.encoder_counts})
         hold = np.asarray(f.get("n_G")) * np.asarray(f.get("tau_G")) / np.asarray(f.get("e"))
         u_hold = np.where(np.arange(NJ) == j, hold, 0.0)
         excitation = prbs(n, clock, amp, seed=seed)
@@ -181,8 +230,7 @@ def prbs_record(
         "prbs_highpass": highpass,
         "encoder_counts": sensor.encoder_counts,
         "noise_std": sensor.noise_std,
-        "n_G": list(N_G),
-        "e": list(E),
+        **drive.meta(),
     }
     return Log(TS, {"u": u_log, "theta_M": th}, meta)
 
@@ -218,15 +266,11 @@ def servo_parameters(q0: Sequence[float], sensor: Sensor, ff1: bool) -> dict[str
     return {MC: mc, EJR: {"q0": list(q0), "encoder_counts": sensor.encoder_counts}}
 
 
-def _servo_meta(ff1: bool) -> dict[str, Any]:
-    return {
-        **SERVO_DEFAULTS,
-        "enable_FF1": bool(ff1),
-        "enable_FF2": False,
-        "enable_TVFB": False,
-        "n_G": list(N_G),
-        "e": list(E),
-    }
+def _servo_meta(params: Mapping[str, Mapping[str, Any]], drive: Drive,
+                fmu_dir: str | Path | None) -> dict[str, Any]:
+    """What a closed-loop log records about its drive: n_G, e, and every parameter of the controller
+    that ran (read from the controller FMU with the run's overrides)."""
+    return {**drive.meta(), "controller": controller_parameters(params.get(MC), fmu_dir)}
 
 
 def excitation_experiment(
@@ -239,6 +283,8 @@ def excitation_experiment(
     sensor: Sensor = Sensor(),
     ff1: bool = True,
     fmu_dir: str | Path | None = None,
+    plant: Mapping[str, Any] | None = None,
+    drive: Drive = Drive(),
 ) -> Log:
     """Step 2 on the FMU: the Fourier excitation q = q0 + w(t) Σ a sin + b cos (6 × 5 harmonics of
     f0 Hz, faded in over ``ramp`` s after 0.1 s) for ``periods`` periods after the fade-in."""
@@ -254,6 +300,7 @@ def excitation_experiment(
         "exc_ramp": ramp,
         "t_start": 0.1,
     }
+    p[EJR].update(plant or {})
     meta = {
         "kind": "excitation",
         "q0": list(map(float, q0)),
@@ -265,7 +312,7 @@ def excitation_experiment(
         "exc_b": b.ravel().tolist(),
         "encoder_counts": sensor.encoder_counts,
         "noise_std": sensor.noise_std,
-        **_servo_meta(ff1),
+        **_servo_meta(p, drive, fmu_dir),
     }
     return _closed_loop(stop, p, meta, sensor, 200, fmu_dir)
 
@@ -281,10 +328,11 @@ def step_experiment(
     fmu_dir: str | Path | None = None,
     plant: Mapping[str, Any] | None = None,
     controller: Mapping[str, Any] | None = None,
+    drive: Drive = Drive(),
 ) -> Log:
     """Step 4 on the FMU: motor-velocity step of ``velocity`` rad/s on ``joint`` for ``duration``
     s from ``t_step`` s, observed ``after`` s more; servos only (feedforward and TVFB off).
-    ``plant`` / ``controller``: extra FMU parameter overrides (e.g. another parameter set)."""
+    ``plant`` / ``controller``: FMU parameter overrides (the robot played, another controller)."""
     stop = t_step + duration + after
     p = servo_parameters(q0, sensor, ff1=False)
     p[TG] = {
@@ -307,6 +355,6 @@ def step_experiment(
         "q0": list(map(float, q0)),
         "encoder_counts": sensor.encoder_counts,
         "noise_std": sensor.noise_std,
-        **_servo_meta(False),
+        **_servo_meta(p, drive, fmu_dir),
     }
     return _closed_loop(stop, p, meta, sensor, 300 + joint, fmu_dir)

@@ -14,6 +14,8 @@ Examples::
     python -m ejcosim identify --acquire-only --out out/id_logs   # only log the experiments (CSV)
     python -m ejcosim identify --data out/id_logs/logs --truth ssp/parameters/TV800_nominal.ssv
     python -m ejcosim identify --quick                # smaller experiments (a minute)
+    python -m ejcosim perturb-robot --seed 3 --out out/robot3.ssv
+    python -m ejcosim identify --robot out/robot3.ssv # the plant FMU plays that robot
 
 :func:`bench` runs the full pipeline once and returns (and prints) the wall time of each step.
 """
@@ -27,7 +29,6 @@ from dataclasses import replace
 from pathlib import Path
 
 HELP = "identify the robot's parameters from motor-side data (the paper's four steps)"
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -48,7 +49,22 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         default=None,
         help="identify from logged CSV files in this folder instead of running the FMU",
     )
-    p.add_argument("--fmu-dir", type=Path, default=None, help="folder of the built FMUs (default: fmus/)")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="folder of the built FMUs (default: $EJCOSIM_FMU_DIR, else the checkout's fmus/)")
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=None,
+        help="parameter set (.ssv) of the robot the plant FMU plays (a supplier's variant, a perturbed "
+        "robot); the controller FMU stays as it is. Default truth of the report",
+    )
+    p.add_argument(
+        "--drive",
+        type=Path,
+        default=None,
+        help="parameter set (.ssv) whose n_G and e are the drive's data sheet (default: the logs' own, else "
+        "the paper's Table 2)",
+    )
     p.add_argument(
         "--acquire-only",
         action="store_true",
@@ -120,9 +136,18 @@ def config_from(a: argparse.Namespace):
         s.noise_std if a.noise_std is None else a.noise_std,
         a.seed,
     )
+    from ..identification.validate import fmu_values
+    from ..model.paramsets import read_ssv
+    from .acquire import Drive
+
+    robot = getattr(a, "robot", None)
+    drive = getattr(a, "drive", None)
     cfg = Config(
         fmu_dir=a.fmu_dir,
         data=a.data,
+        robot=fmu_values(read_ssv(robot)) if robot else None,
+        robot_label=f"`{robot}`" if robot else "",
+        drive=Drive.from_ssv(drive) if drive else None,
         sensor=sensor,
         seed=a.seed,
         workers=a.workers,
@@ -145,6 +170,7 @@ def _progress(quiet: bool):
 
 def run(a: argparse.Namespace) -> int:
     """Run the command; returns the exit status."""
+    from .. import paths
     from ..model.paramsets import read_ssv
     from . import pipeline, report
 
@@ -162,12 +188,12 @@ def run(a: argparse.Namespace) -> int:
         res = pipeline.run(cfg, say)
         if a.save_logs:
             pipeline.save_logs(res.logs, a.out / "logs")
-        truth_path = a.truth or (
-            ROOT / "ssp" / "parameters" / "TV800_nominal.ssv" if a.data is None else None
+        truth_path = a.truth or a.robot or (
+            paths.ssp_dir() / "parameters" / "TV800_nominal.ssv" if a.data is None else None
         )
         truth = read_ssv(truth_path) if truth_path else None
         chk = report.write_report(res, a.out, truth=truth, run_validation=not a.no_validate, progress=say)
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
+    except (ValueError, FileNotFoundError, RuntimeError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     tm = res.timings

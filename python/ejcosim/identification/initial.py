@@ -11,8 +11,9 @@ largest), so that::
   ZZR1, ZZR2 of the link model = step 2's minus J_M;
 * joints 3–6 (IA known from step 2): J_M = IA, J_L = M_ii − IA and k_G = ω_Z² J_L with the
   joint's own anti-resonance f_Z (the lowest one in its FRF that an earlier joint does not
-  already show, as f_Z3 = 32 Hz and f_Z5 = 55 Hz in the paper); a joint whose FRF shows none
-  (joint 6 here: its gear mode is damped to ζ ≈ 0.3 by d_L6) gets ``fallback_f_Z`` and is flagged.
+  already show, as f_Z3 = 32 Hz and f_Z5 = 55 Hz in the paper); a joint whose FRF shows none (a
+  gear mode damped too much to show, as joint 6's) has no measured f_Z: its k_G is the one given
+  with the drive data (``k_G_given``, the gear's data sheet) and is flagged as given, not measured.
 
 Damping: d_M/n_G² = d_L = d_G = 0.5 FV (the paper's tentative split); f_M = n_G FS. All other
 link base parameters (products included) are step 2's.
@@ -33,8 +34,6 @@ from .rigid import RigidResult, link_parameters
 
 #: ZZ base parameter of each joint's own link (the 6 link terms step 4 adjusts).
 ZZ_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
-#: Anti-resonance assumed for a joint whose FRF shows none (Hz).
-FALLBACK_F_Z = 150.0
 
 
 @dataclass
@@ -46,14 +45,12 @@ class JointFrequencies:
     source: list[str] = field(default_factory=list)
 
 
-def joint_frequencies(
-    frfs: dict[int, FRFResult], tol: float = 0.03, fallback_f_Z: float = FALLBACK_F_Z
-) -> JointFrequencies:
+def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.03) -> JointFrequencies:
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
     attributed to an earlier joint is that joint's (the zeros are the braked link system's modes,
-    common to every FRF), so joint i's own is the lowest remaining one."""
+    common to every FRF), so joint i's own is the lowest remaining one; NaN where there is none."""
     f_z = np.full(NJ, np.nan)
     f_p = np.full(NJ, np.nan)
     src: list[str] = []
@@ -70,12 +67,8 @@ def joint_frequencies(
                 f_p[j - 1] = ps[0]
             src.append("step 1")
         else:
-            f_z[j - 1] = fallback_f_Z
-            src.append(
-                f"no anti-resonance found: f_Z = {fallback_f_Z:g} Hz assumed"
-                if r is not None
-                else f"not tested: f_Z = {fallback_f_Z:g} Hz assumed"
-            )
+            src.append("no anti-resonance found: k_G given (drive data)" if r is not None
+                       else "not tested: k_G given (drive data)")
     return JointFrequencies(f_z, f_p, src)
 
 
@@ -96,12 +89,13 @@ def initial_parameters(
     n_G: np.ndarray,
     e: np.ndarray,
     q: np.ndarray,
-    fallback_f_Z: float = FALLBACK_F_Z,
+    k_G_given: np.ndarray | None = None,
     name: str = "identified_initial",
 ) -> InitialResult:
-    """Step 3 (see the module docstring); ``q``: the step-1 posture (rad)."""
+    """Step 3 (see the module docstring); ``q``: the step-1 posture (rad); ``k_G_given`` (N m/rad,
+    6): the drive's gear stiffnesses, used only for joints whose anti-resonance step 1 did not see."""
     n_G = np.asarray(n_G, float)
-    fr = joint_frequencies(frfs, fallback_f_Z=fallback_f_Z)
+    fr = joint_frequencies(frfs)
     pi = link_parameters(rigid)
     ia = np.array([0.0, 0.0] + [rigid.value[f"IA{i}"] for i in range(3, 7)])
     m_rigid = np.asarray(symbolic.functions()["mass"](q, np.array([pi[k] for k in ALL_BASE_NAMES])))
@@ -115,6 +109,13 @@ def initial_parameters(
             raise ValueError(f"joint {i + 1}: step 1 found no resonance f_P; IA{i + 1} cannot be separated")
     j_l = m_ii - j_m
     k_g = wz**2 * j_l
+    unseen = ~np.isfinite(fr.f_Z)
+    if unseen.any():
+        if k_G_given is None:
+            joints = (np.flatnonzero(unseen) + 1).tolist()
+            raise ValueError(f"joint(s) {joints}: step 1 found no anti-resonance "
+                             "and the drive data give no k_G")
+        k_g = np.where(unseen, np.asarray(k_G_given, float), k_g)
     pi_link = dict(pi)
     pi_link["ZZR1"] -= j_m[0]
     pi_link["ZZR2"] -= j_m[1]

@@ -36,8 +36,14 @@ from .data import Log, read_logs, write_logs
 class Config:
     """Settings of a run (defaults: the full pipeline of the report)."""
 
-    fmu_dir: Path | None = None  #: folder of the built FMUs (default: fmus/)
+    fmu_dir: Path | None = None  #: folder of the built FMUs (default: ejcosim.paths.fmu_dir)
     data: Path | None = None  #: a folder of logs (CSV) to identify from instead of the FMU
+    #: the robot the plant FMU plays: its parameter values (e.g. of a .ssv); None: the FMU's own
+    robot: dict[str, Any] | None = None
+    robot_label: str = ""  #: how the report names that robot (e.g. its .ssv)
+    #: the drive's data sheet (n_G, e); None: the logs' own, else the paper's Table 2
+    drive: acquire.Drive | None = None
+    cache_design: bool = True  #: keep the excitation design (deterministic per settings) in the cache
     sensor: acquire.Sensor = field(default_factory=acquire.Sensor)
     seed: int = 1
     # step 1
@@ -93,25 +99,61 @@ def _say(progress: Callable[[str], None] | None) -> Callable[[str], None]:
     return progress or (lambda s: None)
 
 
+def _design(cfg: Config) -> excitation.Design:
+    return excitation.design_excitation(
+        ID_POSTURE, cfg.exc_f0, cfg.exc_ramp, starts=cfg.exc_starts, maxiter=cfg.exc_maxiter, seed=cfg.seed
+    )
+
+
+def design_cached(cfg: Config) -> excitation.Design:
+    """The excitation design of these settings: deterministic per settings and seed, so it is
+    computed once and kept in :func:`ejcosim.paths.cache_dir` (keyed by the settings and the
+    source of the design and of the robot model)."""
+    import hashlib
+    import json
+
+    from .. import paths
+    from ..model import symbolic
+
+    h = hashlib.sha256()
+    for f in (Path(excitation.__file__), Path(symbolic.__file__)):
+        h.update(f.read_bytes())
+    h.update(json.dumps([cfg.exc_f0, cfg.exc_ramp, cfg.exc_starts, cfg.exc_maxiter, cfg.seed,
+                         ID_POSTURE.tolist(), np.__version__]).encode())
+    path = paths.cache_dir() / f"excitation_{h.hexdigest()[:16]}.json"
+    if path.is_file():
+        d = json.loads(path.read_text())
+        return excitation.Design(np.array(d["a"]), np.array(d["b"]), d["f0"], d["ramp"], np.array(d["q0"]),
+                                 d["cond"], d["cond_start"], d["seconds"], d["iterations"])
+    des = _design(cfg)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"a": des.a.tolist(), "b": des.b.tolist(), "f0": des.f0, "ramp": des.ramp,
+                               "q0": np.asarray(des.q0).tolist(), "cond": des.cond,
+                               "cond_start": des.cond_start, "seconds": des.seconds,
+                               "iterations": des.iterations}))
+    tmp.replace(path)
+    return des
+
+
 def acquire_logs(
     cfg: Config, progress: Callable[[str], None] | None = None, timings: dict[str, float] | None = None
 ) -> tuple[dict[str, Log], excitation.Design]:
     """Run every experiment on the FMU (the excitation design included); returns the logs."""
     say = _say(progress)
     tm = timings if timings is not None else {}
+    drive = cfg.drive or acquire.Drive.paper()
     logs: dict[str, Log] = {}
     t = time.perf_counter()
     for j in cfg.step1_joints:
         say(f"step 1: PRBS on joint {j} ({cfg.prbs_segments} x {cfg.prbs_duration:g} s, other motors braked)")
         logs[f"prbs_joint{j}"] = acquire.prbs_experiment(
-            j, cfg.prbs_duration, cfg.prbs_segments, sensor=cfg.sensor, seed=cfg.seed, fmu_dir=cfg.fmu_dir
+            j, cfg.prbs_duration, cfg.prbs_segments, sensor=cfg.sensor, seed=cfg.seed, fmu_dir=cfg.fmu_dir,
+            plant=cfg.robot, drive=drive,
         )
     tm["step1_acquire"] = time.perf_counter() - t
     t = time.perf_counter()
     say("step 2: designing the excitation (Fourier coefficients, condition number)")
-    design = excitation.design_excitation(
-        ID_POSTURE, cfg.exc_f0, cfg.exc_ramp, starts=cfg.exc_starts, maxiter=cfg.exc_maxiter, seed=cfg.seed
-    )
+    design = design_cached(cfg) if cfg.cache_design else _design(cfg)
     tm["step2_design"] = time.perf_counter() - t
     say(
         f"  cond {design.cond_start:.1f} -> {design.cond:.1f} in {design.iterations} iterations, "
@@ -131,6 +173,8 @@ def acquire_logs(
         design.ramp,
         cfg.sensor,
         fmu_dir=cfg.fmu_dir,
+        plant=cfg.robot,
+        drive=drive,
     )
     tm["step2_acquire"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -146,6 +190,8 @@ def acquire_logs(
             after=cfg.step_after,
             sensor=cfg.sensor,
             fmu_dir=cfg.fmu_dir,
+            plant=cfg.robot,
+            drive=drive,
         )
     tm["step4_acquire"] = time.perf_counter() - t
     return logs, design
@@ -189,8 +235,8 @@ def run(
             f"experiments; got kinds {sorted({lg.kind for lg in logs.values()})}"
         )
     any_log = next(iter(prbs.values()))
-    n_g = np.asarray(any_log.meta["n_G"], float)
-    e = np.asarray(any_log.meta["e"], float)
+    drive = cfg.drive or acquire.Drive.from_values(any_log.meta, "step-1 log")
+    n_g, e = np.asarray(drive.n_G, float), np.asarray(drive.e, float)
     q1 = np.asarray(any_log.meta.get("q0", ID_POSTURE), float)
 
     # ---- step 1
@@ -217,7 +263,7 @@ def run(
         f"{rigid_a37.cond:.1f} (37); CasADi vs pinocchio regressor {rigid_a.crosscheck:.1e}"
     )
     t = time.perf_counter()
-    init_a = initial.initial_parameters(frfs, rigid_a, n_g, e, q1)
+    init_a = initial.initial_parameters(frfs, rigid_a, n_g, e, q1, np.asarray(drive.k_G))
     ref_a = initial.refine_frequencies(init_a, frfs, q1) if cfg.refine else None
     tm["step3"] = time.perf_counter() - t
     rigid_b, rigid_b37 = rigid_a, rigid_a37
@@ -233,7 +279,7 @@ def run(
         tm["step2"] += time.perf_counter() - t
         say("step 2: pass b with the gear-deflection correction from step 3's k_G")
     t = time.perf_counter()
-    init_b = initial.initial_parameters(frfs, rigid_b, n_g, e, q1)
+    init_b = initial.initial_parameters(frfs, rigid_b, n_g, e, q1, np.asarray(drive.k_G))
     ref_b = initial.refine_frequencies(init_b, frfs, q1) if cfg.refine else None
     tm["step3"] += time.perf_counter() - t
     start = ref_b.params if ref_b else init_b.params

@@ -10,15 +10,15 @@ Written into an output folder:
   ``fig_step2_torques.png``, ``fig06_step_responses.png``.
 
 With a reference set (``truth``: the plant FMU's own parameters when identifying the FMU) each
-table also shows the true values and the relative errors, and :mod:`.validate` runs the
-acceptance checks on the FMUs.
+table also shows the true values and the relative errors. Every figure printed is measured by
+:func:`.evaluate.evaluate` (comparisons, simulations, the validation runs on the FMUs); this
+module only formats: one builder per section.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,24 +29,24 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..model.geometry import NJ, forward_kinematics  # noqa: E402
+from ..model.linear import linear_plant  # noqa: E402
 from ..model.parameters import PRODUCT_NAMES  # noqa: E402
 from ..model.paramsets import PlantParameters, write_ssv  # noqa: E402
-from ..model.resonances import PAPER_FREQUENCIES, joint_frf  # noqa: E402
-from . import elastic, rigid, validate  # noqa: E402
+from ..model.resonances import PAPER_FREQUENCIES  # noqa: E402
+from . import elastic, rigid  # noqa: E402
 from . import simulator as sm  # noqa: E402
-from .frf import nearest  # noqa: E402
+from .evaluate import (  # noqa: E402
+    CROSS_POSTURE,
+    IDENTIFIABLE_STD,
+    WELL_EXCITED_CONTRIBUTION,
+    WELL_EXCITED_STD,
+    Checks,
+    Evaluation,
+    evaluate,
+    well_excited,
+)
+from .evaluate import pct as _pct  # noqa: E402
 from .pipeline import Result  # noqa: E402
-
-#: Step 2: a parameter is well excited if its relative standard deviation is at most this …
-WELL_EXCITED_STD = 0.01
-#: … and its torque contribution at least this share of the RMS torque of the joint it acts on most.
-WELL_EXCITED_CONTRIBUTION = 0.01
-#: Step 4: a parameter is identifiable if its relative standard deviation is at most this.
-IDENTIFIABLE_STD = 0.02
-
-
-def _pct(a: float, b: float) -> float:
-    return 100.0 * (a / b - 1.0) if b != 0 else float("nan")
 
 
 def _f(x: float, d: int = 4) -> str:
@@ -61,23 +61,11 @@ def _table(head: list[str], rows: list[list[Any]]) -> list[str]:
     return out + [""]
 
 
-def plant_posture(fmu_dir: str | Path | None, q0: np.ndarray) -> np.ndarray:
-    """The plant's sagged link posture with all motors braked at q0 (for its linearisation)."""
-    from ..fmu import FMU
-    from .acquire import fmu_path
-
-    with FMU(fmu_path(fmu_dir=fmu_dir)) as f:
-        f.initialize(q0=list(q0), brake=[True] * 6)
-        return np.asarray(f.get("theta_L"))
-
-
 # ----------------------------------------------------------------------------- figures
 
 
 def _true_frf(truth: PlantParameters, q: np.ndarray, joint: int, freq: np.ndarray) -> np.ndarray:
     """FRF u_j → θ̇_Mj of the damped, friction-free linearisation of the true plant (others braked)."""
-    from ..closed_loop import linear_plant
-
     a, b = linear_plant(truth, q)
     keep = [joint - 1, 6 + joint - 1] + list(range(12, 24))
     ar, br = a[np.ix_(keep, keep)], b[keep, joint - 1]
@@ -147,19 +135,6 @@ def fig_torques(rr: rigid.RigidResult, path: Path) -> Path:
     return path
 
 
-def simulate_steps(
-    res: Result, params: PlantParameters, compiled: bool | Path = True
-) -> dict[str, np.ndarray]:
-    """The step-4 simulator's outputs (N × 12) for every step log with the set ``params``."""
-    steps = {k: lg for k, lg in res.logs.items() if lg.kind == "step"}
-    exps = elastic.experiments_from_logs(steps)
-    setup = elastic.setup_from(params, next(iter(steps.values())))
-    sim = sm.Simulator(compiled=compiled)
-    c = setup.vector()
-    p = elastic.p_vector(params)
-    return {x.name: sim.run(x.th_m0, x.u[0], x.th_mr, p, c) for x in exps}
-
-
 def fig_steps(res: Result, sims: dict[str, dict[str, np.ndarray]], path: Path) -> Path:
     steps = {k: lg for k, lg in res.logs.items() if lg.kind == "step"}
     fig, axes = plt.subplots(len(steps), 2, figsize=(11, 2.2 * len(steps)), squeeze=False)
@@ -185,47 +160,10 @@ def fig_steps(res: Result, sims: dict[str, dict[str, np.ndarray]], path: Path) -
     return path
 
 
-# ----------------------------------------------------------------------------- tables
+# ----------------------------------------------------------------------------- sections
 
 
-@dataclass
-class Checks:
-    """Acceptance figures measured by :func:`write_report` (None where not evaluated)."""
-
-    step1_max_dev: float | None = None
-    step2_well_max_err: float | None = None
-    step2_friction_max_err: float | None = None
-    step4_fit_rms: float | None = None
-    step4_cross_rms: float | None = None
-    step4_min_eig: float | None = None
-    step4_identifiable_max_err: float | None = None
-    tvfb_true_db: float | None = None
-    tvfb_identified_db: float | None = None
-
-
-def _contribution(rr: rigid.RigidResult) -> dict[str, tuple[float, int]]:
-    s = rr.samples
-    assert s is not None
-    n = len(s.t)
-    w = s.w.reshape(n, NJ, -1)
-    tau_rms = np.sqrt(np.mean(s.tau**2, axis=0))
-    out = {}
-    for nm in rr.names:
-        col = w[:, :, rigid.RIGID_NAMES.index(nm)] * rr.value[nm]
-        c = np.sqrt(np.mean(col**2, axis=0)) / tau_rms
-        out[nm] = (float(c.max()), int(np.argmax(c)) + 1)
-    return out
-
-
-def well_excited(rr: rigid.RigidResult) -> dict[str, bool]:
-    """Step 2's classification (see :data:`WELL_EXCITED_STD`, :data:`WELL_EXCITED_CONTRIBUTION`)."""
-    con = _contribution(rr)
-    return {
-        nm: rr.rel_std(nm) <= WELL_EXCITED_STD and con[nm][0] >= WELL_EXCITED_CONTRIBUTION for nm in rr.names
-    }
-
-
-def _reason(name: str, res4: elastic.ElasticResult, k: int) -> str:
+def _reason(name: str, res4: elastic.ElasticResult, k: int, rigid_value: dict[str, float]) -> str:
     partner, rho = res4.partner[k]
     j = name[-2] if name.endswith("]") else name[-1]
     if name.startswith(("d_M", "d_L")) and partner.startswith(("d_M", "d_L")) and abs(rho) > 0.9:
@@ -234,9 +172,11 @@ def _reason(name: str, res4: elastic.ElasticResult, k: int) -> str:
             f"resonance; correlation with {partner} {rho:+.2f})"
         )
     if j in "46":
+        zz = "ZZR4" if j == "4" else "ZZ6"
+        ratio = rigid_value[f"IA{j}"] / rigid_value[zz] if rigid_value.get(zz) else math.nan
         return (
             f"joint {j}'s gear mode lies above the servo bandwidth and its link inertia is a small "
-            f"part of the motor's ({'IA4 ≈ 9 × ZZR4' if j == '4' else 'IA6 ≈ 15 × ZZ6'}): the steps "
+            f"part of the motor's (IA{j} ≈ {ratio:.0f} × {zz} in step 2): the steps "
             f"hardly excite it (sensitivity {res4.sensitivity[k]:.1g} of the largest; {partner} {rho:+.2f})"
         )
     if name.startswith("d_G"):
@@ -248,16 +188,9 @@ def _reason(name: str, res4: elastic.ElasticResult, k: int) -> str:
             f"{partner} {rho:+.2f})")
 
 
-def write_report(
-    res: Result, out: Path, truth: PlantParameters | None = None, run_validation: bool = True, progress=None
-) -> Checks:
-    """Write the parameter files, figures and ``report.md`` of a run into ``out``."""
-    say = progress or (lambda s: None)
-    out.mkdir(parents=True, exist_ok=True)
-    chk = Checks()
-    r4 = res.elastic
-    final = r4.params
-    write_ssv(final, out / "TV800_identified.ssv")
+def write_parameter_files(res: Result, out: Path, truth: PlantParameters | None) -> None:
+    """The identified sets (.ssv) and step 2's rigid parameters (CSV)."""
+    write_ssv(res.elastic.params, out / "TV800_identified.ssv")
     write_ssv(res.initial_paper.params, out / "TV800_identified_step3.ssv")
     tr_rigid = rigid.truth(truth) if truth else None
     with (out / "rigid_parameters.csv").open("w", newline="") as fh:
@@ -273,22 +206,45 @@ def write_report(
                 repr(res.rigid37.std.get(nm, 0.0)),
             ]
             w.writerow(row + ([repr(tr_rigid[nm])] if tr_rigid else []))
-    L: list[str] = ["# TV800 identification from motor-side signals (the paper's four steps)", ""]
+
+
+def section_intro(res: Result) -> list[str]:
     cfg = res.config
-    src = f"logged data in `{cfg.data}`" if cfg.data else "the plant FMU ElasticJointRobot as the real robot"
-    L += [
+    src = (f"logged data in `{cfg.data}`" if cfg.data else
+           f"the plant FMU ElasticJointRobot playing the robot {cfg.robot_label or 'of its own defaults'}, "
+           "driven by the MotionController FMU as it is (its parameters recorded with each closed-loop log)")
+    return [
+        "# TV800 identification from motor-side signals (the paper's four steps)",
+        "",
         f"Data: {src}. Sensor: {cfg.sensor.encoder_counts or 'ideal'} encoder counts per motor revolution, "
         f"{cfg.sensor.noise_std:g} rad white noise on the logged motor angles. "
         "All figures below are measured by this run (`python -m ejcosim identify`).",
         "",
     ]
 
-    # ---- step 1
-    say("report: step 1")
-    q_true = (
-        plant_posture(cfg.fmu_dir, res.q_step1) if truth is not None and cfg.data is None else res.q_step1
-    )
-    L += [
+
+def _unseen_text(res: Result, ev: Evaluation) -> list[str]:
+    """Why a tested joint's gear mode is not measured (evidence from the data, and the truth)."""
+    L = []
+    k_given = res.initial_paper.params.array("k_G")
+    for u in ev.unseen:
+        t = (f"Joint {u.joint} shows neither notch nor peak: the largest prominence in its ARX FRF between 3 "
+             f"and 250 Hz is {u.arx_prominence_db:.1f} dB (at {u.arx_at_hz:.0f} Hz), below the 3 dB the "
+             "reading needs.")
+        if u.true_f_P is not None:
+            t += (f" The true gear mode ({_f(u.true_f_Z, 4)}/{u.true_f_P:.1f} Hz, undamped) is damped to "
+                  f"ζ = {u.true_zeta:.2f} in the plant's damped linearisation, whose FRF shows at most "
+                  f"{u.true_prominence_db:.1f} dB there.")
+        t += (f" So f_Z{u.joint}, f_P{u.joint} are **not identifiable** from step 1 and are kept out of its "
+              f"check; step 3 takes k_G{u.joint} = {k_given[u.joint - 1]:g} N m/rad from the drive data "
+              "(given, not measured).")
+        L += [t, ""]
+    return L
+
+
+def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
+    cfg = res.config
+    L = [
         "## Step 1 — resonances (PRBS, ARX, FRF)",
         "",
         "PRBS current (±amplitude, 1 ms bits, high-passed at 2 Hz to limit the open-loop drift) on "
@@ -302,68 +258,29 @@ def write_report(
         "located, each read as the natural frequency |s|/2π of the ARX zero / pole at it.",
         "",
     ]
-    rows = []
-    devs = []
-    for j, r in sorted(res.frfs.items()):
-        if truth is not None:
-            tf = joint_frf(truth, q_true, j)
-            zs = [z for z in tf.f_Z if z < 250]
-            ps = [p for p in tf.f_P if p < 250]
-            for kind, found, tl in (("f_Z", r.f_Z, zs), ("f_P", r.f_P, ps)):
-                for t_ in tl:
-                    f = nearest(found, t_)
-                    ok = math.isfinite(f) and abs(_pct(f, t_)) < 15
-                    d = _pct(f, t_) if ok else float("nan")
-                    if ok:
-                        devs.append(abs(d))
-                    rows.append(
-                        [
-                            j,
-                            kind,
-                            _f(f if ok else float("nan"), 4),
-                            f"{t_:.2f}",
-                            f"{d:+.2f} %" if ok else "not seen",
-                        ]
-                    )
-        else:
+    if ev.truth is not None:
+        rows = [[m.joint, m.kind, _f(m.found, 4), f"{m.true:.2f}",
+                 f"{m.deviation:+.2f} %" if math.isfinite(m.deviation) else "not seen"] for m in ev.step1]
+    else:
+        rows = []
+        for j, r in sorted(res.frfs.items()):
             rows += [[j, "f_Z", f"{z:.2f}", "—", "—"] for z in r.f_Z] + [
                 [j, "f_P", f"{p:.2f}", "—", "—"] for p in r.f_P
             ]
     L += _table(["joint", "", "identified (Hz)", "plant linearisation (Hz)", "deviation"], rows)
-    if devs:
-        chk.step1_max_dev = max(devs)
+    if ev.checks.step1_max_dev is not None:
         L += [
-            f"**Largest deviation over every resonance and anti-resonance found: {chk.step1_max_dev:.2f} %** "
+            "**Largest deviation over every resonance and anti-resonance found: "
+            f"{ev.checks.step1_max_dev:.2f} %** "
             "(acceptance: 3 %). True values: the undamped linearisation of the plant's own parameters at its "
             "sagged posture (`ejcosim.model.resonances.joint_frf`).",
             "",
         ]
-        if 6 in res.frfs and not res.frfs[6].f_Z:
-            L += [
-                "Joint 6 shows neither notch nor peak: its gear mode (164/169 Hz) is damped to ζ ≈ 0.33 by "
-                "d_L6 = 1.21 N m s/rad (the damped linearisation agrees), so step 1 cannot measure "
-                "it; step 3 "
-                "assumes f_Z6 = 150 Hz.",
-                "",
-            ]
-    paper_rows = []
-    from .initial import joint_frequencies
-
-    jf = joint_frequencies(res.frfs)
-    ident6 = {
-        "f_Z1": jf.f_Z[0],
-        "f_P1": jf.f_P[0],
-        "f_Z2": jf.f_Z[1],
-        "f_P2": jf.f_P[1],
-        "f_Z3": jf.f_Z[2],
-        "f_Z5": jf.f_Z[4],
-    }
-    if truth is not None:
-        from ..model.resonances import paper_frequencies
-
-        pt = paper_frequencies(truth, q_true)
-    for k, v in PAPER_FREQUENCIES.items():
-        paper_rows.append([k, f"{ident6[k]:.2f}", f"{pt[k]:.2f}" if truth is not None else "—", f"{v:g}"])
+    L += _unseen_text(res, ev)
+    paper_rows = [
+        [k, f"{ev.paper_identified[k]:.2f}", f"{ev.paper_true[k]:.2f}" if ev.paper_true else "—", f"{v:g}"]
+        for k, v in PAPER_FREQUENCIES.items()
+    ]
     L += ["The paper's six frequencies:", ""]
     L += _table(["", "identified (Hz)", "plant linearisation (Hz)", "paper (Hz)"], paper_rows)
     L += [
@@ -373,42 +290,68 @@ def write_report(
         "",
         "(The ARX phase carries the sampling delays, and where a lightly damped notch's zero is estimated "
         "just outside the unit circle it turns by −360° instead of +180°; the magnitudes and the "
-        "frequencies are unaffected. Joint 4's low-frequency gain is below the linearisation's: its "
-        "Coulomb friction, 82 % of its torque in step 2, acts as extra damping at small amplitudes.)",
+        "frequencies are unaffected. Where a joint's low-frequency gain lies below the linearisation's, its "
+        "Coulomb friction acts as extra damping at small amplitudes: FS4, for instance, is "
+        f"{100 * ev.contribution['FS4'][0]:.0f} % of joint 4's torque in step 2.)",
         "",
     ]
-    fig_frf(
-        res, [1], out / "fig03_frf_joint1.png", truth, q_true, "Fig. 3-like: FRF of joint 1 (others braked)"
-    )
-    fig_frf(
-        res,
-        [j for j in sorted(res.frfs) if j != 1],
-        out / "fig04_frf_joints.png",
-        truth,
-        q_true,
-        "Fig. 4-like: FRFs of the other joints",
-    )
+    fig_frf(res, [1], out / "fig03_frf_joint1.png", ev.truth, ev.q_true,
+            "Fig. 3-like: FRF of joint 1 (others braked)")
+    fig_frf(res, [j for j in sorted(res.frfs) if j != 1], out / "fig04_frf_joints.png", ev.truth, ev.q_true,
+            "Fig. 4-like: FRFs of the other joints")
+    return L
 
-    # ---- step 2
-    say("report: step 2")
-    rr, rr37, ra = res.rigid, res.rigid37, res.rigid_a
-    L += ["## Step 2 — rigid-joint model (excitation, 25 ms, linear least squares)", ""]
-    if res.design is not None:
-        d = res.design
-        tt = np.linspace(0, d.ramp + 1 / d.f0, 2000)
-        q, qd, qdd = d.trajectory(tt)
-        zt = min(forward_kinematics(x)[2] for x in q[::10])
-        L += [
-            f"Excitation: 5-harmonic Fourier series per joint, f0 = {d.f0:g} Hz, around "
-            f"{np.degrees(d.q0).round(0).tolist()}°, optimised (SLSQP, exact gradient through the CasADi "
-            f"regressor) from cond {d.cond_start:.1f} to **{d.cond:.2f}** (column-normalised, 52 parameters, "
-            f"{d.iterations} iterations, {d.seconds:.1f} s) within |q − q0| ≤ "
-            f"{np.round(np.abs(q - d.q0).max(0), 2).tolist()} rad, |q̇| ≤ "
-            f"{np.round(np.abs(qd).max(0), 2).tolist()} "
-            f"rad/s (motor ≤ 250 rad/s), |q̈| ≤ {np.round(np.abs(qdd).max(0), 1).tolist()} rad/s², tool ≥ "
-            f"{zt:.2f} m above the floor.",
-            "",
-        ]
+
+def _excitation_text(res: Result) -> list[str]:
+    d = res.design
+    if d is None:
+        return []
+    tt = np.linspace(0, d.ramp + 1 / d.f0, 2000)
+    q, qd, qdd = d.trajectory(tt)
+    zt = min(forward_kinematics(x)[2] for x in q[::10])
+    return [
+        f"Excitation: 5-harmonic Fourier series per joint, f0 = {d.f0:g} Hz, around "
+        f"{np.degrees(d.q0).round(0).tolist()}°, optimised (SLSQP, exact gradient through the CasADi "
+        f"regressor) from cond {d.cond_start:.1f} to **{d.cond:.2f}** (column-normalised, 52 parameters, "
+        f"{d.iterations} iterations, {d.seconds:.1f} s) within |q − q0| ≤ "
+        f"{np.round(np.abs(q - d.q0).max(0), 2).tolist()} rad, |q̇| ≤ "
+        f"{np.round(np.abs(qd).max(0), 2).tolist()} "
+        f"rad/s (motor ≤ 250 rad/s), |q̈| ≤ {np.round(np.abs(qdd).max(0), 1).tolist()} rad/s², tool ≥ "
+        f"{zt:.2f} m above the floor.",
+        "",
+    ]
+
+
+def _step2_rows(res: Result, ev: Evaluation) -> list[list[Any]]:
+    rr, rr37, ra, tr = res.rigid, res.rigid37, res.rigid_a, ev.rigid_truth
+    rows = []
+    for nm in rigid.RIGID_NAMES:
+        tv = tr[nm] if tr else float("nan")
+        e_b = _pct(rr.value[nm], tv) if tr else float("nan")
+        e_a = _pct(ra.value[nm], tv) if tr else float("nan")
+        e37 = _pct(rr37.value[nm], tv) if (tr and nm in rr37.value) else float("nan")
+        rows.append(
+            [
+                nm,
+                rigid.unit(nm),
+                _f(tv),
+                _f(rr.value[nm]),
+                f"{e_b:+.2f} %" if tr else "—",
+                f"{100 * rr.rel_std(nm):.2f} %",
+                f"{100 * ev.contribution[nm][0]:.2f} % (j{ev.contribution[nm][1]})",
+                "yes" if ev.well[nm] else "no",
+                f"{e_a:+.2f} %" if tr else "—",
+                (f"{e37:+.2f} %" if nm in rr37.value else "(0)") if tr else _f(rr37.value.get(nm, 0.0)),
+            ]
+        )
+    return rows
+
+
+def section_step2(res: Result, ev: Evaluation, out: Path) -> list[str]:
+    cfg = res.config
+    rr, rr37 = res.rigid, res.rigid37
+    L = ["## Step 2 — rigid-joint model (excitation, 25 ms, linear least squares)", ""]
+    L += _excitation_text(res)
     L += [
         f"Data: {rr.n_samples} samples at 25 ms ({cfg.exc_periods} periods); q = n_G θ_M and τ = n_G⁻¹ e u, "
         f"regressor and torque through the same {cfg.rigid_cutoff:g} Hz zero-phase low-pass, equations "
@@ -423,52 +366,14 @@ def write_report(
         "inertia torques biases joints 2–3's inertial terms by a few per cent.",
         "",
     ]
-    con = _contribution(rr)
-    well = well_excited(rr)
-    rows = []
-    w_err, f_err = [], []
-    for nm in rigid.RIGID_NAMES:
-        tv = tr_rigid[nm] if tr_rigid else float("nan")
-        e_b = _pct(rr.value[nm], tv) if tr_rigid else float("nan")
-        e_a = _pct(ra.value[nm], tv) if tr_rigid else float("nan")
-        e37 = _pct(rr37.value[nm], tv) if (tr_rigid and nm in rr37.value) else float("nan")
-        if tr_rigid and well[nm] and not nm.startswith(("FV", "FS")):
-            w_err.append(abs(e_b))
-        if tr_rigid and nm.startswith(("FV", "FS")):
-            f_err.append(abs(e_b))
-        rows.append(
-            [
-                nm,
-                rigid.unit(nm),
-                _f(tv),
-                _f(rr.value[nm]),
-                f"{e_b:+.2f} %" if tr_rigid else "—",
-                f"{100 * rr.rel_std(nm):.2f} %",
-                f"{100 * con[nm][0]:.2f} % (j{con[nm][1]})",
-                "yes" if well[nm] else "no",
-                f"{e_a:+.2f} %" if tr_rigid else "—",
-                (f"{e37:+.2f} %" if nm in rr37.value else "(0)") if tr_rigid else _f(rr37.value.get(nm, 0.0)),
-            ]
-        )
     L += _table(
-        [
-            "parameter",
-            "unit",
-            "true",
-            "identified (pass b)",
-            "error",
-            "σ/|θ|",
-            "torque share",
-            "well excited",
-            "error pass a",
-            "error, 37-parameter fit",
-        ],
-        rows,
+        ["parameter", "unit", "true", "identified (pass b)", "error", "σ/|θ|", "torque share", "well excited",
+         "error pass a", "error, 37-parameter fit"],
+        _step2_rows(res, ev),
     )
-    if w_err:
-        chk.step2_well_max_err = max(w_err)
-        chk.step2_friction_max_err = max(f_err)
-        n_well = sum(1 for nm in rigid.RIGID_NAMES if well[nm] and not nm.startswith(("FV", "FS")))
+    chk = ev.checks
+    if chk.step2_well_max_err is not None:
+        n_well = sum(1 for nm in rigid.RIGID_NAMES if ev.well[nm] and not nm.startswith(("FV", "FS")))
         L += [
             f"**Well-excited inertial parameters ({n_well}; σ/|θ| ≤ {100 * WELL_EXCITED_STD:g} % "
             "and a torque "
@@ -480,10 +385,11 @@ def write_report(
             "deflection, stiction at the reversals, the rigid-model approximation) whatever its σ.",
             "",
         ]
+    prod = max(PRODUCT_NAMES, key=lambda nm: ev.contribution[nm][0])
     L += [
         "Products of inertia: the 52-parameter fit includes the 15 products; the paper's 37 leave them "
-        "out. Their torque shares are all below 0.2 % (XYR3 = 0.044 kg m², the one the nominal set "
-        "regroups from the elbow offset, 0.1 %), so leaving them out changes the residual RMS by "
+        f"out. Their torque shares are at most {100 * ev.contribution[prod][0]:.2f} % ({prod} = "
+        f"{rr.value[prod]:.3g} kg m², the largest), so leaving them out changes the residual RMS by "
         f"{np.round(100 * (rr37.residual_rms / rr.residual_rms - 1), 1).tolist()} % per joint and biases the "
         "others by at most what the table's last column shows; the identified set keeps them (step "
         "2's values).",
@@ -492,11 +398,12 @@ def write_report(
         "",
     ]
     fig_torques(rr, out / "fig_step2_torques.png")
+    return L
 
-    # ---- step 3
-    say("report: step 3")
-    ip = res.initial_paper
-    L += [
+
+def section_step3(res: Result, ev: Evaluation) -> list[str]:
+    ip, truth = res.initial_paper, ev.truth
+    L = [
         "## Step 3 — initial elastic parameters",
         "",
         "Two-inertia model per joint at the step-1 posture: J_M + J_L = M_ii (rigid model, IA included), "
@@ -528,28 +435,39 @@ def write_report(
             ]
         )
     L += _table(
-        [
-            "joint",
-            "M_ii (kg m²)",
-            "J_M (kg m²)",
-            "f_Z (Hz)",
-            "f_P (Hz)",
-            "k_G paper (N m/rad)",
-            "error",
-            "k_G refined",
-            "error",
-            "m_M (kg m²)",
-            "error",
-            "frequencies",
-        ],
+        ["joint", "M_ii (kg m²)", "J_M (kg m²)", "f_Z (Hz)", "f_P (Hz)", "k_G paper (N m/rad)", "error",
+         "k_G refined", "error", "m_M (kg m²)", "error", "frequencies"],
         rows,
     )
+    return L
 
-    # ---- step 4
-    say("report: step 4")
-    p_true = elastic.p_vector(truth) if truth else None
-    p_paper = elastic.p_vector(ip.params)
-    L += [
+
+def _step4_rows(res: Result, ev: Evaluation) -> list[list[Any]]:
+    r4, p_true = res.elastic, ev.p_true
+    p_paper = elastic.p_vector(res.initial_paper.params)
+    rows = []
+    for k, nm in enumerate(sm.P_NAMES):
+        tv = p_true[k] if p_true is not None else float("nan")
+        rows.append(
+            [
+                nm,
+                _f(tv),
+                _f(p_paper[k]),
+                _f(r4.p0[k]),
+                _f(r4.p[k]),
+                f"{_pct(r4.p[k], tv):+.1f} %" if p_true is not None else "—",
+                f"{_pct(p_paper[k], tv):+.0f} %" if p_true is not None else "—",
+                f"{100 * r4.rel_std[k]:.2g} %",
+                "yes" if ev.identifiable[k] else "no",
+                f"{r4.partner[k][0]} ({r4.partner[k][1]:+.2f})",
+            ]
+        )
+    return rows
+
+
+def section_step4(res: Result, ev: Evaluation, out: Path) -> list[str]:
+    cfg, r4, p_true = res.config, res.elastic, ev.p_true
+    L = [
         "## Step 4 — nonlinear least squares of the 42 physical parameters",
         "",
         f"{len([k for k in res.logs if res.logs[k].kind == 'step'])} closed-loop motor-velocity steps "
@@ -566,51 +484,16 @@ def write_report(
         f"postures: **{r4.min_eig:.3g} kg m²** (at {np.degrees(r4.min_eig_posture).round(0).tolist()}°).",
         "",
     ]
-    rows = []
-    id_err = []
-    poorly = []
-    for k, nm in enumerate(sm.P_NAMES):
-        ident = r4.rel_std[k] <= IDENTIFIABLE_STD
-        tv = p_true[k] if p_true is not None else float("nan")
-        err = _pct(r4.p[k], tv) if p_true is not None else float("nan")
-        if ident and p_true is not None:
-            id_err.append(abs(err))
-        if not ident:
-            poorly.append((nm, k))
-        rows.append(
-            [
-                nm,
-                _f(tv),
-                _f(p_paper[k]),
-                _f(r4.p0[k]),
-                _f(r4.p[k]),
-                f"{err:+.1f} %" if p_true is not None else "—",
-                f"{_pct(p_paper[k], tv):+.0f} %" if p_true is not None else "—",
-                f"{100 * r4.rel_std[k]:.2g} %",
-                "yes" if ident else "no",
-                f"{r4.partner[k][0]} ({r4.partner[k][1]:+.2f})",
-            ]
-        )
     L += _table(
-        [
-            "parameter",
-            "true",
-            "step 3 (paper)",
-            "start (refined)",
-            "identified",
-            "error",
-            "step-3 error",
-            "σ/p",
-            "identifiable",
-            "most correlated with",
-        ],
-        rows,
+        ["parameter", "true", "step 3 (paper)", "start (refined)", "identified", "error", "step-3 error",
+         "σ/p", "identifiable", "most correlated with"],
+        _step4_rows(res, ev),
     )
-    if id_err:
-        chk.step4_identifiable_max_err = max(id_err)
+    n_id = int(np.sum(ev.identifiable))
+    if ev.checks.step4_identifiable_max_err is not None:
         L += [
-            f"**Identifiable parameters ({len(id_err)}; σ/p ≤ {100 * IDENTIFIABLE_STD:g} %, the Gauss–Newton "
-            f"covariance at the solution): largest error {chk.step4_identifiable_max_err:.2f} %** "
+            f"**Identifiable parameters ({n_id}; σ/p ≤ {100 * IDENTIFIABLE_STD:g} %, the Gauss–Newton "
+            f"covariance at the solution): largest error {ev.checks.step4_identifiable_max_err:.2f} %** "
             "(acceptance: 10 %).",
             "",
         ]
@@ -618,119 +501,100 @@ def write_report(
     L += [
         f"- {nm}: σ/p = {100 * r4.rel_std[k]:.2g} %"
         + (f", error {_pct(r4.p[k], p_true[k]):+.0f} %" if p_true is not None else "")
-        + f" — {_reason(nm, r4, k)}"
-        for nm, k in poorly
+        + f" — {_reason(nm, r4, k, res.rigid.value)}"
+        for k, nm in enumerate(sm.P_NAMES)
+        if not ev.identifiable[k]
     ]
     L += [""]
-    chk.step4_min_eig = r4.min_eig
-    sims = {"step 3 (paper) start": simulate_steps(res, ip.params), "identified": simulate_steps(res, final)}
-    fig_steps(res, sims, out / "fig06_step_responses.png")
+    fig_steps(res, ev.sims, out / "fig06_step_responses.png")
     L += ["![steps](fig06_step_responses.png)", ""]
-    if run_validation and cfg.data is None:
-        say("report: validation on the FMUs")
-        fit = validate.step_match(final, fmu_dir=cfg.fmu_dir)
-        cross = validate.step_match(final, velocity=-cfg.step_velocity, q0=CROSS_POSTURE, fmu_dir=cfg.fmu_dir)
-        rows = [
-            [
-                j,
-                f"{100 * fit[j]['rel_rms']:.3f} %",
-                f"{100 * fit[j]['rel_rms_all']:.3f} %",
-                f"{100 * cross[j]['rel_rms']:.3f} %",
-                f"{100 * cross[j]['rel_rms_all']:.3f} %",
-            ]
-            for j in fit
-        ]
-        chk.step4_fit_rms = max(v["rel_rms"] for v in fit.values())
-        chk.step4_cross_rms = max(v["rel_rms"] for v in cross.values())
-        L += [
-            "Closed-loop step responses on the FMUs: the plant FMU carrying the identified set (its "
-            "controller's "
-            "steady start on the same set) against the real robot (the plant FMU's own parameters), ideal "
-            "encoders on both, RMS of the θ̇_M difference relative to the RMS θ̇_M of the stepped joint "
-            "(own joint / largest over the six joints):",
-            "",
-        ]
-        L += _table(
-            [
-                "stepped joint",
-                "fit experiments",
-                "(all joints)",
-                f"validation: −{cfg.step_velocity:g} rad/s at {np.degrees(CROSS_POSTURE).round(0).tolist()}°",
-                "(all joints)",
-            ],
-            rows,
-        )
-        L += [
-            f"**Largest: {100 * chk.step4_fit_rms:.3f} % on the fitted steps, "
-            f"{100 * chk.step4_cross_rms:.3f} % "
-            "on steps not used in the fit** (acceptance: 2 %).",
-            "",
-        ]
-        say("report: TVFB with the identified set")
-        a = validate.tvfb_reduction(None)
-        b = validate.tvfb_reduction(validate.fmu_values(final))
-        chk.tvfb_true_db, chk.tvfb_identified_db = a["db_1"], b["db_1"]
-        L += [
-            "Residual vibration after the PTP move (Table 2 gains, feedforward on), the controller's model "
-            "(observer and feedforward) with the true and with the identified parameters, on the real robot:",
-            "",
-        ]
-        L += _table(
-            ["controller model", "RMS with TVFB, move 1 / 2 (µm)", "without (µm)", "TVFB reduction (dB)"],
-            [
-                [
-                    "true parameters",
-                    f"{a['rms_on_1']:.1f} / {a['rms_on_2']:.1f}",
-                    f"{a['rms_off_1']:.1f} / {a['rms_off_2']:.1f}",
-                    f"{a['db_1']:+.2f} / {a['db_2']:+.2f}",
-                ],
-                [
-                    "identified",
-                    f"{b['rms_on_1']:.1f} / {b['rms_on_2']:.1f}",
-                    f"{b['rms_off_1']:.1f} / {b['rms_off_2']:.1f}",
-                    f"{b['db_1']:+.2f} / {b['db_2']:+.2f}",
-                ],
-            ],
-        )
-        L += [
-            f"**Difference: {abs(b['db_1'] - a['db_1']):.2f} dB (move 1), "
-            f"{abs(b['db_2'] - a['db_2']):.2f} dB "
-            "(move 2)** (acceptance: 1 dB).",
-            "",
-        ]
+    return L
 
-    # ---- timings
+
+def section_validation(res: Result, ev: Evaluation) -> list[str]:
+    if ev.fit is None or ev.cross is None or ev.tvfb_true is None or ev.tvfb_identified is None:
+        return []
+    cfg, chk, fit, cross = res.config, ev.checks, ev.fit, ev.cross
+    L = [
+        "Closed-loop step responses on the FMUs: the plant FMU carrying the identified set against the "
+        "real robot (the plant FMU with the true parameters), both driven by the same, unchanged "
+        "controller, ideal encoders on both, RMS of the θ̇_M difference relative to the RMS θ̇_M of the "
+        "stepped joint (own joint / largest over the six joints):",
+        "",
+    ]
+    rows = [[j, f"{100 * fit[j]['rel_rms']:.3f} %", f"{100 * fit[j]['rel_rms_all']:.3f} %",
+             f"{100 * cross[j]['rel_rms']:.3f} %", f"{100 * cross[j]['rel_rms_all']:.3f} %"] for j in fit]
+    L += _table(
+        ["stepped joint", "fit experiments", "(all joints)",
+         f"validation: −{cfg.step_velocity:g} rad/s at {np.degrees(CROSS_POSTURE).round(0).tolist()}°",
+         "(all joints)"],
+        rows,
+    )
+    L += [
+        f"**Largest: {100 * chk.step4_fit_rms:.3f} % on the fitted steps, "
+        f"{100 * chk.step4_cross_rms:.3f} % "
+        "on steps not used in the fit** (acceptance: 2 %).",
+        "",
+        "Residual vibration after the PTP move (Table 2 gains, feedforward on), the controller's model "
+        "(observer and feedforward) with the true and with the identified parameters, on the real robot:",
+        "",
+    ]
+    a, b = ev.tvfb_true, ev.tvfb_identified
+    L += _table(
+        ["controller model", "RMS with TVFB, move 1 / 2 (µm)", "without (µm)", "TVFB reduction (dB)"],
+        [[label, f"{x['rms_on_1']:.1f} / {x['rms_on_2']:.1f}", f"{x['rms_off_1']:.1f} / {x['rms_off_2']:.1f}",
+          f"{x['db_1']:+.2f} / {x['db_2']:+.2f}"]
+         for label, x in (("true parameters", a), ("identified", b))],
+    )
+    L += [
+        f"**Difference: {abs(b['db_1'] - a['db_1']):.2f} dB (move 1), "
+        f"{abs(b['db_2'] - a['db_2']):.2f} dB "
+        "(move 2)** (acceptance: 1 dB).",
+        "",
+    ]
+    return L
+
+
+def section_timings(res: Result) -> list[str]:
     tm = res.timings
-    L += ["## Wall times (this machine)", ""]
+
+    def s(key: str, d: int = 3) -> str:
+        return _f(tm.get(key, float("nan")), d) + " s"
+
+    L = ["## Wall times (this machine)", ""]
     L += _table(
         ["step", "acquisition (simulated robot)", "identification"],
         [
-            ["1 resonances", _f(tm.get("step1_acquire", float("nan")), 3) + " s", _f(tm["step1"], 3) + " s"],
-            [
-                "2 rigid model",
-                _f(tm.get("step2_acquire", float("nan")), 3)
-                + " s (+ design "
-                + _f(tm.get("step2_design", float("nan")), 3)
-                + " s)",
-                _f(tm["step2"], 3) + " s",
-            ],
-            ["3 initial elastic", "—", _f(tm["step3"], 3) + " s"],
-            [
-                "4 nonlinear LS",
-                _f(tm.get("step4_acquire", float("nan")), 3) + " s",
-                _f(tm["step4"], 3)
-                + " s (+ waiting for the compiler "
-                + _f(tm["step4_compile_wait"], 2)
-                + " s)",
-            ],
-            ["total", "", _f(tm["total"], 3) + " s"],
+            ["1 resonances", s("step1_acquire"), s("step1")],
+            ["2 rigid model", s("step2_acquire") + " (+ design " + s("step2_design") + ")", s("step2")],
+            ["3 initial elastic", "—", s("step3")],
+            ["4 nonlinear LS", s("step4_acquire"),
+             s("step4") + " (+ waiting for the compiler " + s("step4_compile_wait", 2) + ")"],
+            ["total", "", s("total")],
         ],
     )
+    return L
+
+
+def write_report(
+    res: Result, out: Path, truth: PlantParameters | None = None, run_validation: bool = True, progress=None
+) -> Checks:
+    """Write the parameter files, figures and ``report.md`` of a run into ``out``; returns the
+    acceptance figures (measured by :func:`.evaluate.evaluate`)."""
+    say = progress or (lambda s: None)
+    out.mkdir(parents=True, exist_ok=True)
+    write_parameter_files(res, out, truth)
+    ev = evaluate(res, truth, run_validation, say)
+    say("report: writing")
+    L = section_intro(res)
+    L += section_step1(res, ev, out)
+    L += section_step2(res, ev, out)
+    L += section_step3(res, ev)
+    L += section_step4(res, ev, out)
+    L += section_validation(res, ev)
+    L += section_timings(res)
     (out / "report.md").write_text("\n".join(L) + "\n")
-    return chk
+    return ev.checks
 
 
-#: A second posture for validation steps not used in the fit (rad).
-CROSS_POSTURE = np.radians([20.0, 60.0, -30.0, 30.0, 45.0, 30.0])
-
-__all__ = ["write_report", "Checks", "PRODUCT_NAMES"]
+__all__ = ["CROSS_POSTURE", "IDENTIFIABLE_STD", "Checks", "well_excited", "write_report"]
