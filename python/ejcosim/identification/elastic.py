@@ -325,6 +325,30 @@ class ElasticResult:
     p_history: list[np.ndarray] = field(default_factory=list)  #: p after each iteration
 
 
+def identifiability(h: np.ndarray, p: np.ndarray, cost: float, n_res: int,
+                    s2p: float) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float]]]:
+    """Relative standard deviations (the Gauss–Newton posterior covariance in log parameters, data
+    and prior), normalised sensitivities and each parameter's most correlated partner, from the
+    Gauss–Newton matrix ``h`` (in p) at the solution ``p``."""
+    hz = h * np.outer(p, p)
+    s2 = cost / max(n_res - sm.NP, 1)
+    # posterior covariance of z (data and prior): a parameter the data do not determine shows
+    # the prior's σ (100 %), not a spurious 0 from a pseudo-inverse
+    cov = s2 * np.linalg.inv(hz + max(s2p, 1e-12 * np.max(np.diag(hz))) * np.eye(sm.NP))
+    rel_std = np.sqrt(np.abs(np.diag(cov)))
+    sens_norm = np.sqrt(np.diag(hz))
+    sens_norm = sens_norm / sens_norm.max()
+    sd = np.where(rel_std > 0, rel_std, 1.0)
+    corr = cov / np.outer(sd, sd)
+    partner = []
+    for i in range(sm.NP):
+        row = np.abs(corr[i]).copy()
+        row[i] = 0
+        j = int(np.argmax(row))
+        partner.append((sm.P_NAMES[j], float(corr[i, j])))
+    return rel_std, sens_norm, partner
+
+
 def fit(
     exps: list[Experiment],
     start: PlantParameters,
@@ -419,24 +443,7 @@ def fit(
             if rel < tol:
                 break
         p = p_of(z)
-        # identifiability: Gauss-Newton covariance in log parameters
-        d = p
-        hz = h * np.outer(d, d)
-        s2 = cost / max(n_res - sm.NP, 1)
-        # posterior covariance of z (data and prior): a parameter the data do not determine shows
-        # the prior's σ (100 %), not a spurious 0 from a pseudo-inverse
-        cov = s2 * np.linalg.inv(hz + max(s2p, 1e-12 * np.max(np.diag(hz))) * np.eye(sm.NP))
-        rel_std = np.sqrt(np.abs(np.diag(cov)))
-        sens_norm = np.sqrt(np.diag(hz))
-        sens_norm = sens_norm / sens_norm.max()
-        sd = np.where(rel_std > 0, rel_std, 1.0)
-        corr = cov / np.outer(sd, sd)
-        partner = []
-        for i in range(sm.NP):
-            row = np.abs(corr[i]).copy()
-            row[i] = 0
-            j = int(np.argmax(row))
-            partner.append((sm.P_NAMES[j], float(corr[i, j])))
+        rel_std, sens_norm, partner = identifiability(h, p, cost, n_res, s2p)
         ev, qev = cons.min_eig(_pi_with(pi_fixed, p))
         params = with_p(
             start,

@@ -197,6 +197,45 @@ def acquire_logs(
     return logs, design
 
 
+def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.ndarray,
+               say: Callable[[str], None], tm: dict[str, float]) -> tuple:
+    """Step 2 pass a, step 3, step 2 pass b (gear-deflection correction), step 3 again; returns
+    (rigid_a, rigid_a37, rigid_b, rigid_b37, init_b, ref_b, start)."""
+    n_g, e = np.asarray(drive.n_G, float), np.asarray(drive.e, float)
+    t = time.perf_counter()
+    samples_a = rigid.process(exc, cutoff=cfg.rigid_cutoff)
+    rigid_a = rigid.identify_rigid(samples_a, rigid.RIGID_NAMES, v_min=cfg.v_min)
+    rigid_a37 = rigid.identify_rigid(samples_a, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+    tm["step2"] = time.perf_counter() - t
+    say(
+        f"step 2: {rigid_a.n_samples} samples at 25 ms, cond {rigid_a.cond:.1f} (52 parameters), "
+        f"{rigid_a37.cond:.1f} (37); CasADi vs pinocchio regressor {rigid_a.crosscheck:.1e}"
+    )
+    t = time.perf_counter()
+    init_a = initial.initial_parameters(frfs, rigid_a, n_g, e, q1, np.asarray(drive.k_G))
+    ref_a = initial.refine_frequencies(init_a, frfs, q1) if cfg.refine else None
+    tm["step3"] = time.perf_counter() - t
+    rigid_b, rigid_b37 = rigid_a, rigid_a37
+    if cfg.deflection:
+        t = time.perf_counter()
+        src = ref_a.params if ref_a else init_a.params
+        d = rigid.Deflection(
+            src.array("k_G"), src.array("m_M") / n_g**2, src.array("d_M") / n_g**2, src.array("f_M") / n_g
+        )
+        samples_b = rigid.process(exc, cutoff=cfg.rigid_cutoff, deflection=d)
+        rigid_b = rigid.identify_rigid(samples_b, rigid.RIGID_NAMES, v_min=cfg.v_min)
+        rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+        tm["step2"] += time.perf_counter() - t
+        say("step 2: pass b with the gear-deflection correction from step 3's k_G")
+    t = time.perf_counter()
+    init_b = initial.initial_parameters(frfs, rigid_b, n_g, e, q1, np.asarray(drive.k_G))
+    ref_b = initial.refine_frequencies(init_b, frfs, q1) if cfg.refine else None
+    tm["step3"] += time.perf_counter() - t
+    start = ref_b.params if ref_b else init_b.params
+
+    return rigid_a, rigid_a37, rigid_b, rigid_b37, init_b, ref_b, start
+
+
 def run(
     cfg: Config | None = None,
     progress: Callable[[str], None] | None = None,
@@ -236,7 +275,6 @@ def run(
         )
     any_log = next(iter(prbs.values()))
     drive = cfg.drive or acquire.Drive.from_values(any_log.meta, "step-1 log")
-    n_g, e = np.asarray(drive.n_G, float), np.asarray(drive.e, float)
     q1 = np.asarray(any_log.meta.get("q0", ID_POSTURE), float)
 
     # ---- step 1
@@ -253,36 +291,9 @@ def run(
         )
 
     # ---- step 2 pass a, step 3, step 2 pass b, step 3
-    t = time.perf_counter()
-    samples_a = rigid.process(exc[0], cutoff=cfg.rigid_cutoff)
-    rigid_a = rigid.identify_rigid(samples_a, rigid.RIGID_NAMES, v_min=cfg.v_min)
-    rigid_a37 = rigid.identify_rigid(samples_a, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
-    tm["step2"] = time.perf_counter() - t
-    say(
-        f"step 2: {rigid_a.n_samples} samples at 25 ms, cond {rigid_a.cond:.1f} (52 parameters), "
-        f"{rigid_a37.cond:.1f} (37); CasADi vs pinocchio regressor {rigid_a.crosscheck:.1e}"
+    rigid_a, rigid_a37, rigid_b, rigid_b37, init_b, ref_b, start = _steps_2_3(
+        cfg, exc[0], frfs, drive, q1, say, tm
     )
-    t = time.perf_counter()
-    init_a = initial.initial_parameters(frfs, rigid_a, n_g, e, q1, np.asarray(drive.k_G))
-    ref_a = initial.refine_frequencies(init_a, frfs, q1) if cfg.refine else None
-    tm["step3"] = time.perf_counter() - t
-    rigid_b, rigid_b37 = rigid_a, rigid_a37
-    if cfg.deflection:
-        t = time.perf_counter()
-        src = ref_a.params if ref_a else init_a.params
-        d = rigid.Deflection(
-            src.array("k_G"), src.array("m_M") / n_g**2, src.array("d_M") / n_g**2, src.array("f_M") / n_g
-        )
-        samples_b = rigid.process(exc[0], cutoff=cfg.rigid_cutoff, deflection=d)
-        rigid_b = rigid.identify_rigid(samples_b, rigid.RIGID_NAMES, v_min=cfg.v_min)
-        rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
-        tm["step2"] += time.perf_counter() - t
-        say("step 2: pass b with the gear-deflection correction from step 3's k_G")
-    t = time.perf_counter()
-    init_b = initial.initial_parameters(frfs, rigid_b, n_g, e, q1, np.asarray(drive.k_G))
-    ref_b = initial.refine_frequencies(init_b, frfs, q1) if cfg.refine else None
-    tm["step3"] += time.perf_counter() - t
-    start = ref_b.params if ref_b else init_b.params
 
     # ---- step 4
     t = time.perf_counter()
