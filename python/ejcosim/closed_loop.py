@@ -7,15 +7,17 @@ maps the stacked state
     z = [plant x (24) | theta_M of the previous sample (6) | servo integral (6) |
          observer x_hat (24) | observer integral (6) | joint-5 filter states (2)]
 
-linearly to the next one, exactly as the MotionController FMU computes it (model.c, ``sample``):
+linearly to the next one. The controller's part is the Jacobian of the one sample law
+(:mod:`ejcosim.control_law`, tested sample by sample against the MotionController FMU):
 backward-difference velocity, FF-I-P servo (6), TVFB (11) from the observer's estimate at t, the
-joint-5 low-pass, the observer (8)-(10) advanced by RK4 sub-steps, and the plant integrated over
-[t, t + Ts] with the command held (Gauss-Seidel; zero-order hold, exact matrix exponential).
-The feedforward does not enter: with a constant reference it is constant.
+joint-5 low-pass, the observer's input (10); the observer (8)-(9) is advanced by RK4 sub-steps of
+the linear plant, and the plant integrated over [t, t + Ts] with the command held (Gauss-Seidel;
+zero-order hold, exact matrix exponential). The feedforward is an exogenous input of the law; it
+does not enter: with a constant reference it is constant.
 
 Eigenvalues λ of the one-sample map give continuous-time equivalents s = ln(λ)/Ts: frequency
 |s|/2π (Hz) and damping ratio −Re(s)/|s|. The model is the package's own: M_L and the gravity
-stiffness from the CasADi functions the FMUs' C code is generated from.
+stiffness from the CasADi functions the FMUs' C code is generated from (:mod:`ejcosim.model.linear`).
 """
 
 from __future__ import annotations

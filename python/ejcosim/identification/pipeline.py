@@ -197,6 +197,26 @@ def acquire_logs(
     return logs, design
 
 
+def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str], None],
+                margin: float = 2e-4) -> initial.InitialResult:
+    """Step 3's set with M_L positive definite at the step-1 posture, which the frequency
+    refinement's linearisation needs: if step 2's link model is indefinite there (a poorly
+    excited ZZ term), its ZZ terms are raised as step 4 raises an infeasible start
+    (:func:`.elastic.make_consistent`, over the workspace postures)."""
+    from dataclasses import replace as dc_replace
+
+    from ..model.linear import link_matrices
+
+    p = init.params
+    if np.linalg.eigvalsh(link_matrices(p.pi_vector(), q1)[0])[0] > 0:
+        return init
+    cons = elastic.Consistency()
+    pv, lam = elastic.make_consistent(p.pi_vector(), elastic.p_vector(p), cons, margin)
+    say(f"step 3: M_L of step 2's link model not positive definite at the step-1 posture: ZZ terms raised "
+        f"(smallest eigenvalue over the workspace {lam:.3g} kg m²)")
+    return dc_replace(init, params=elastic.with_p(p, pv, p.name, p.description))
+
+
 def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.ndarray,
                say: Callable[[str], None], tm: dict[str, float]) -> tuple:
     """Step 2 pass a, step 3, step 2 pass b (gear-deflection correction), step 3 again; returns
@@ -212,7 +232,8 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
         f"{rigid_a37.cond:.1f} (37); CasADi vs pinocchio regressor {rigid_a.crosscheck:.1e}"
     )
     t = time.perf_counter()
-    init_a = initial.initial_parameters(frfs, rigid_a, n_g, e, q1, np.asarray(drive.k_G))
+    k_drive = np.asarray(drive.k_G)
+    init_a = _consistent(initial.initial_parameters(frfs, rigid_a, n_g, e, q1, k_drive), q1, say)
     ref_a = initial.refine_frequencies(init_a, frfs, q1) if cfg.refine else None
     tm["step3"] = time.perf_counter() - t
     rigid_b, rigid_b37 = rigid_a, rigid_a37
@@ -228,7 +249,8 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
         tm["step2"] += time.perf_counter() - t
         say("step 2: pass b with the gear-deflection correction from step 3's k_G")
     t = time.perf_counter()
-    init_b = initial.initial_parameters(frfs, rigid_b, n_g, e, q1, np.asarray(drive.k_G))
+    k_drive = np.asarray(drive.k_G)
+    init_b = _consistent(initial.initial_parameters(frfs, rigid_b, n_g, e, q1, k_drive), q1, say)
     ref_b = initial.refine_frequencies(init_b, frfs, q1) if cfg.refine else None
     tm["step3"] += time.perf_counter() - t
     start = ref_b.params if ref_b else init_b.params

@@ -228,13 +228,18 @@ def _unseen_text(res: Result, ev: Evaluation) -> list[str]:
     L = []
     k_given = res.initial_paper.params.array("k_G")
     for u in ev.unseen:
-        t = (f"Joint {u.joint} shows neither notch nor peak: the largest prominence in its ARX FRF between 3 "
-             f"and 250 Hz is {u.arx_prominence_db:.1f} dB (at {u.arx_at_hz:.0f} Hz), below the 3 dB the "
-             "reading needs.")
+        if math.isfinite(u.arx_at_hz):
+            t = (f"Joint {u.joint} shows neither notch nor peak: the largest prominence in its ARX FRF "
+                 f"between 3 and 250 Hz is {u.arx_prominence_db:.1f} dB (at {u.arx_at_hz:.0f} Hz), below the "
+                 "3 dB the reading needs.")
+        else:
+            t = (f"Joint {u.joint} shows neither notch nor peak: its ARX FRF has no local extremum at all "
+                 "between 3 and 250 Hz.")
         if u.true_f_P is not None:
             t += (f" The true gear mode ({_f(u.true_f_Z, 4)}/{u.true_f_P:.1f} Hz, undamped) is damped to "
-                  f"ζ = {u.true_zeta:.2f} in the plant's damped linearisation, whose FRF shows at most "
-                  f"{u.true_prominence_db:.1f} dB there.")
+                  f"ζ = {u.true_zeta:.2f} in the plant's damped linearisation, whose FRF has "
+                  + (f"no notch or peak deeper than {u.true_prominence_db:.2f} dB there."
+                     if u.true_prominence_db else "no local extremum there either."))
         t += (f" So f_Z{u.joint}, f_P{u.joint} are **not identifiable** from step 1 and are kept out of its "
               f"check; step 3 takes k_G{u.joint} = {k_given[u.joint - 1]:g} N m/rad from the drive data "
               "(given, not measured).")
