@@ -229,8 +229,13 @@ def refine_frequencies(
             author=p0.author,
         )
 
+    n_res = len(zeros) + sum(len(poles[j]) for j in joints)
+
     def residual(x: np.ndarray) -> np.ndarray:
-        mz, mp = _model_frequencies(unpack(x), q, joints)
+        try:
+            mz, mp = _model_frequencies(unpack(x), q, joints)
+        except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
+            return np.full(n_res, 10.0)
         r = [
             np.min(np.abs(np.log(np.abs(mz) / f)))
             * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
