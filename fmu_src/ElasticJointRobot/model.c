@@ -39,6 +39,11 @@ FMU_VARIABLE_TABLE(ELASTIC_JOINT_ROBOT_VARIABLES, VARIABLES);
 #define WL EJ_WL /* link velocities th'_L (rad/s) */
 /** Pi. */
 #define PI 3.14159265358979323846
+/** Largest communication step per fmi2DoStep (s): the documented bound on one call's work, which is
+ *  n_substeps (<= 1000) RK4 sub-steps whatever h is. */
+#define PLANT_MAX_STEP 1.0
+/** Names of the four state blocks of x, for messages. */
+static const char *const STATE_NAME[4] = {"theta_M", "omega_M", "theta_L", "omega_L"};
 
 /** Internal state of the plant (after the variables in model memory; plain data, no pointers). */
 typedef struct ModelState {
@@ -153,7 +158,9 @@ static fmi2Status check_state(FMUInstance *inst, const Model *m, double t)
     int i;
     const double *x = m->s.st.x;
     for (i = 0; i < NX; i++)
-        if (!isfinite(x[i])) return fmu_error(inst, "t = %.6f s: the state diverged (non-finite value)", t);
+        if (!isfinite(x[i]))
+            return fmu_error(inst, "t = %.6f s: the state diverged: %s[%d] = %g is not finite", t, STATE_NAME[i / NJ],
+                             i % NJ + 1, x[i]);
     for (i = 0; i < NJ; i++) {
         if (fabs(x[WM + i]) > m->v.omega_M_max)
             return fmu_error(inst, "t = %.6f s: the state diverged: |omega_M[%d]| = %g > omega_M_max = %g rad/s", t, i + 1,
@@ -176,10 +183,45 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
         double tk = t + k * dt;
-        if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return mc_not_pd(inst, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep");
+        int r = ej_substep(&m->s.p, &in, &m->s.st, dt);
+        if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep", tk);
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
     return fmi2OK;
+}
+
+/**
+ * Checks a restored state (ModelInfo.validate_state; the framework has checked every variable
+ * against its table row). Before initialisation nothing internal is used yet (fmi2ExitInitialization-
+ * Mode computes it), and in the Error state nothing is computed: there only the table checks apply.
+ * Initialised: the parameters pass the initialisation checks (and the workspace check if
+ * check_workspace), the gathered model parameters are those of the variables, the state is finite
+ * and within the speed bounds, the friction modes are 0 or 1, and M_L is positive definite at it.
+ */
+static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int phase)
+{
+    const Model *m = (const Model *)mem;
+    Model g;
+    int i;
+    if (phase != FMU_STEP_COMPLETE && phase != FMU_TERMINATED) return fmi2OK;
+    if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
+    g = *m;
+    gather_parameters(&g);
+    if (memcmp(&g.s.p, &m->s.p, sizeof g.s.p) != 0)
+        return fmu_error(inst, "restored state: the model parameters in use differ from the parameter variables");
+    for (i = 0; i < NX; i++)
+        if (!isfinite(m->s.st.x[i]))
+            return fmu_error(inst, "restored state: %s[%d] = %g is not finite", STATE_NAME[i / NJ], i % NJ + 1, m->s.st.x[i]);
+    for (i = 0; i < NJ; i++) {
+        if (fabs(m->s.st.x[WM + i]) > m->v.omega_M_max || fabs(m->s.st.x[WL + i]) > m->v.omega_L_max)
+            return fmu_error(inst, "restored state: omega_M[%d] = %g or omega_L[%d] = %g rad/s beyond omega_M_max / omega_L_max",
+                             i + 1, m->s.st.x[WM + i], i + 1, m->s.st.x[WL + i]);
+        if (m->s.st.stuck[i] != 0 && m->s.st.stuck[i] != 1)
+            return fmu_error(inst, "restored state: friction mode of motor %d = %d, must be 0 or 1", i + 1, m->s.st.stuck[i]);
+    }
+    if (m->s.st.n_events < 0) return fmu_error(inst, "restored state: friction event count %lld < 0", m->s.st.n_events);
+    if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
+    return mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "restored state");
 }
 
 /** Computes the outputs from the state and the current inputs. */
@@ -193,7 +235,10 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
     gather_inputs(m, &in);
     memcpy(stuck, m->s.st.stuck, sizeof stuck);
     ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
-    if (ej_rhs(&m->s.p, &in, x, lock, s, dx) != 0) return mc_not_pd(inst, m->s.p.pi, x + XL, "outputs");
+    {
+        const int r = ej_rhs(&m->s.p, &in, x, lock, s, dx);
+        if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, x + XL, "outputs", inst->time);
+    }
     ej_gear_torque(&m->s.p, x, tauG);
     for (i = 0; i < NJ; i++) {
         double th = x[XM + i];
@@ -232,4 +277,6 @@ const ModelInfo MODEL_INFO = {
     model_initialize,
     model_do_step,
     model_update_outputs,
+    PLANT_MAX_STEP,
+    model_validate_state,
 };

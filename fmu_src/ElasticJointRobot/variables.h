@@ -3,6 +3,8 @@
  * Rows: S(type, name, causality, variability, initial, unit, min, max, description) for scalars,
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
+ * Every parameter and input has a finite, realistic [min, max] (gen_model_description refuses a row
+ * without one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
  */
 #ifndef ELASTIC_JOINT_ROBOT_VARIABLES_H
 #define ELASTIC_JOINT_ROBOT_VARIABLES_H
@@ -12,9 +14,9 @@
 
 #define ELASTIC_JOINT_ROBOT_VARIABLES(S, A)                                                              \
     /* ---- inputs */                                                                                     \
-    A(Real, u, 6, input, continuous, none, "V", -FMU_INF, FMU_INF, "motor current reference u (eq. 1)")   \
+    A(Real, u, 6, input, continuous, none, "V", -1e6, 1e6, "motor current reference u (eq. 1)")   \
     A(Boolean, brake, 6, input, discrete, none, "", 0, 1, "brake: true locks the motor of the joint")     \
-    A(Real, tau_dist, 6, input, continuous, none, "N.m", -FMU_INF, FMU_INF,                                \
+    A(Real, tau_dist, 6, input, continuous, none, "N.m", -1e6, 1e6,                                \
       "external disturbance torque on the link side of the joint (added to eq. 2)")                      \
     /* ---- outputs */                                                                                    \
     A(Real, theta_M, 6, output, continuous, calculated, "rad", -FMU_INF, FMU_INF,                          \
@@ -39,22 +41,22 @@
       "true while the motor is held at rest by Coulomb friction (stick) or its brake")                    \
     /* ---- model parameters: base inertial parameters of M_L, c_L, g_L (Table names) and joints */ \
     TV800_MODEL_PARAMETERS(S, A, "") \
-    A(Real, q0, 6, parameter, fixed, exact, "rad", -FMU_INF, FMU_INF,                                      \
+    A(Real, q0, 6, parameter, fixed, exact, "rad", -7, 7,                                      \
       "initial joint position as the motors see it: theta_M(0) = q0 / n_G (links start sagged at rest)")  \
-    A(Real, tcp, 3, parameter, fixed, exact, "m", -FMU_INF, FMU_INF,                                       \
+    A(Real, tcp, 3, parameter, fixed, exact, "m", -2, 2,                                       \
       "tool centre point in frame 6 (default: flange centre, 0.085 m along z6)")                          \
     S(Real, gravity, parameter, fixed, exact, "m/s2", 0, 100, "gravity acceleration (acts along -z0)")    \
-    S(Integer, n_substeps, parameter, fixed, exact, "", 1, 10000,                                          \
+    S(Integer, n_substeps, parameter, fixed, exact, "", 1, 1000,                                          \
       "internal RK4 sub-steps per communication step")                                                    \
     S(Integer, friction_model, parameter, fixed, exact, "", 1, 2,                                          \
       "Coulomb friction: 1 stick-slip with exact stop events (default), 2 smooth f_M tanh(omega/omega_c)") \
-    S(Real, omega_c, parameter, fixed, exact, "rad/s", 1e-9, FMU_INF,                                      \
+    S(Real, omega_c, parameter, fixed, exact, "rad/s", 1e-9, 1e3,                                      \
       "velocity scale of the smooth friction model (friction_model = 2; stiff: use n_substeps >= 32)")                                 \
     S(Integer, encoder_counts, parameter, fixed, exact, "", 0, 1073741824,                                 \
       "encoder counts per motor revolution (0: no quantisation)")                                         \
-    S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+    S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 1e-3, 1e7,                                     \
       "motor speed beyond which the simulation is declared diverged (error)")                             \
-    S(Real, omega_L_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+    S(Real, omega_L_max, parameter, fixed, exact, "rad/s", 1e-3, 1e5,                                     \
       "link speed beyond which the simulation is declared diverged (error)")                              \
     S(Boolean, check_workspace, parameter, fixed, exact, "", 0, 1,                                         \
       "at initialisation, refuse link parameters whose M_L is not positive definite on a posture grid")

@@ -58,6 +58,12 @@ FMU_VARIABLE_TABLE(MOTION_CONTROLLER_VARIABLES, VARIABLES);
 #define PI 3.14159265358979323846
 /** Largest deviation of h / Ts from a whole number accepted as "a whole multiple" (samples). */
 #define STEP_TOL 1e-6
+/** Largest communication step per fmi2DoStep (s; 4000 samples at the paper's Ts = 0.25 ms). */
+#define MC_MAX_STEP 1.0
+/** Most control samples one fmi2DoStep runs (h / Ts), whatever Ts is. */
+#define MC_MAX_SAMPLES_PER_STEP 10000
+/** Most observer RK4 sub-steps one fmi2DoStep runs (samples x observer_substeps): the bound on its work. */
+#define MC_MAX_SUBSTEPS_PER_STEP 40000
 
 /** Internal state of the controller (after the variables in model memory; plain data, no pointers). */
 typedef struct CtrlState {
@@ -315,7 +321,8 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
     /* (8)-(9): the elastic-joint model over [t, t + Ts] in observer_substeps RK4 sub-steps */
     for (k = 0; k < v->observer_substeps; k++) {
         const double dt = Ts / v->observer_substeps;
-        if (ej_substep(&s->po, &in, &s->obs, dt) != 0) return mc_not_pd(inst, m->s.po.pi, s->obs.x + XL, "observer");
+        const int r = ej_substep(&s->po, &in, &s->obs, dt);
+        if (r != 0) return mc_substep_failed(inst, r, m->s.po.pi, s->obs.x + XL, "observer", t + k * dt);
         if (check_observer(inst, m, s, t + (k + 1) * dt) != fmi2OK) return fmi2Error;
     }
     memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
@@ -414,6 +421,10 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     if (!(k >= 1) || fabs(r - k) > STEP_TOL)
         return fmu_error(inst, "fmi2DoStep: the communication step h = %.17g s is not a whole multiple of the control "
                                "interval Ts = %.17g s (h / Ts = %.9g)", h, m->v.Ts, r);
+    if (k > MC_MAX_SAMPLES_PER_STEP || k * m->v.observer_substeps > MC_MAX_SUBSTEPS_PER_STEP)
+        return fmu_error(inst, "fmi2DoStep: the communication step h = %.17g s is %.0f control samples of %d observer "
+                               "sub-steps: more than the %d samples and %d sub-steps one call may run (split the step)",
+                         h, k, m->v.observer_substeps, MC_MAX_SAMPLES_PER_STEP, MC_MAX_SUBSTEPS_PER_STEP);
     if (m->s.n_samples == 0)
         for (i = 0; i < NJ; i++)
             if (m->v.theta_M[i] != m->s.theta_M_init[i]) {
@@ -427,6 +438,57 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     for (j = 0; j < k; j++)
         if (sample(inst, m, &m->s, t + j * m->v.Ts) != fmi2OK) return fmi2Error;
     return fmi2OK;
+}
+
+/** Names of the four blocks of the observer state, for messages. */
+static const char *const OBS_NAME[4] = {"theta_M_hat", "omega_M_hat", "theta_L_hat", "omega_L_hat"};
+
+/**
+ * Checks a restored state (ModelInfo.validate_state; the framework has checked every variable
+ * against its table row). Before initialisation nothing internal is used yet, and in the Error
+ * state nothing is computed: there only the table checks apply. Initialised: the parameters pass
+ * the initialisation checks (and the workspace check if check_workspace), both internal models
+ * are those the variables give, the observer state is finite and within its speed bounds with
+ * friction modes 0 or 1 and M_L positive definite, every integrator and filter value is finite,
+ * the filter pole is the one of lpf5_fc and Ts, and the sample count is not negative.
+ */
+static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int phase)
+{
+    const Model *m = (const Model *)mem;
+    const CtrlState *s = &m->s;
+    const double *arrays[7] = {s->I_v, s->I_obs, s->I_ff, s->omega_MR_prev, s->theta_M_prev, s->theta_M_init, NULL};
+    static const char *const names[6] = {"I_v", "I_obs", "I_ff", "omega_MR_prev", "theta_M_prev", "theta_M_init"};
+    Model g;
+    int i, a;
+    if (phase != FMU_STEP_COMPLETE && phase != FMU_TERMINATED) return fmi2OK;
+    if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
+    g = *m;
+    gather_parameters(&g);
+    if (memcmp(&g.s.pm, &s->pm, sizeof s->pm) != 0 || memcmp(&g.s.po, &s->po, sizeof s->po) != 0)
+        return fmu_error(inst, "restored state: the controller or observer model differs from the parameter variables");
+    for (i = 0; i < EJ_NX; i++)
+        if (!isfinite(s->obs.x[i]))
+            return fmu_error(inst, "restored state: %s[%d] = %g is not finite", OBS_NAME[i / NJ], i % NJ + 1, s->obs.x[i]);
+    for (i = 0; i < NJ; i++) {
+        if (fabs(s->obs.x[WM + i]) > m->v.omega_M_max || fabs(s->obs.x[WL + i]) > m->v.omega_L_max)
+            return fmu_error(inst, "restored state: observer speed of joint %d beyond omega_M_max / omega_L_max", i + 1);
+        if (s->obs.stuck[i] != 0 && s->obs.stuck[i] != 1)
+            return fmu_error(inst, "restored state: observer friction mode of motor %d = %d, must be 0 or 1", i + 1,
+                             s->obs.stuck[i]);
+    }
+    for (a = 0; arrays[a]; a++)
+        for (i = 0; i < NJ; i++)
+            if (!isfinite(arrays[a][i]))
+                return fmu_error(inst, "restored state: %s[%d] = %g is not finite", names[a], i + 1, arrays[a][i]);
+    if (!isfinite(s->lpf_u5) || !isfinite(s->lpf_obs5))
+        return fmu_error(inst, "restored state: a joint-5 filter value is not finite (%g, %g)", s->lpf_u5, s->lpf_obs5);
+    if (s->lpf_a != (m->v.lpf5_fc > 0 ? exp(-2.0 * PI * m->v.lpf5_fc * m->v.Ts) : 0.0))
+        return fmu_error(inst, "restored state: the joint-5 filter pole %g is not that of lpf5_fc and Ts", s->lpf_a);
+    if (s->obs.n_events < 0 || s->n_samples < 0)
+        return fmu_error(inst, "restored state: negative count (friction events %lld, samples %lld)", s->obs.n_events,
+                         s->n_samples);
+    if (m->v.check_workspace && mc_check_workspace(inst, s->pm.pi) != fmi2OK) return fmi2Error;
+    return mc_check_pd(inst, s->po.pi, s->obs.x + XL, "restored state (observer)");
 }
 
 /** The outputs are written by each sample (they are held between samples): nothing to compute. */
@@ -455,4 +517,6 @@ const ModelInfo MODEL_INFO = {
     model_initialize,
     model_do_step,
     model_update_outputs,
+    MC_MAX_STEP,
+    model_validate_state,
 };

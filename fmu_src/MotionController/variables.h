@@ -3,6 +3,8 @@
  * Rows: S(type, name, causality, variability, initial, unit, min, max, description) for scalars,
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
+ * Every parameter and input has a finite, realistic [min, max] (gen_model_description refuses a row
+ * without one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
  *
  * The controller's own copy of the model parameters (used by the observer, eqs. 8-10, and the
  * rigid-joint feedforward, eq. 12) carries the plant's names (ElasticJointRobot/variables.h), so
@@ -18,19 +20,19 @@
 
 #define MOTION_CONTROLLER_VARIABLES(S, A)                                                                 \
     /* ---- inputs: references from the trajectory generator (link side) and the encoder */             \
-    A(Real, q_ref, 6, input, continuous, none, "rad", -FMU_INF, FMU_INF,                                   \
+    A(Real, q_ref, 6, input, continuous, none, "rad", -100, 100,                                   \
       "link angle reference theta_LR (rad)")                                                              \
-    A(Real, qd_ref, 6, input, continuous, none, "rad/s", -FMU_INF, FMU_INF,                                \
+    A(Real, qd_ref, 6, input, continuous, none, "rad/s", -1e4, 1e4,                                \
       "link angular velocity reference (rad/s)")                                                          \
-    A(Real, qdd_ref, 6, input, continuous, none, "rad/s2", -FMU_INF, FMU_INF,                              \
+    A(Real, qdd_ref, 6, input, continuous, none, "rad/s2", -1e7, 1e7,                              \
       "link angular acceleration reference (rad/s2; rigid-joint feedforward, eq. 12)")                    \
-    A(Real, qddd_ref, 6, input, continuous, none, "rad/s3", -FMU_INF, FMU_INF,                             \
+    A(Real, qddd_ref, 6, input, continuous, none, "rad/s3", -1e10, 1e10,                             \
       "link jerk reference (rad/s3; reserved for elastic-joint feedforward, not used yet)")               \
-    A(Real, qdddd_ref, 6, input, continuous, none, "rad/s4", -FMU_INF, FMU_INF,                            \
+    A(Real, qdddd_ref, 6, input, continuous, none, "rad/s4", -1e14, 1e14,                            \
       "link snap reference (rad/s4; reserved for elastic-joint feedforward, not used yet)")               \
-    A(Real, theta_M, 6, input, continuous, none, "rad", -FMU_INF, FMU_INF,                                 \
+    A(Real, theta_M, 6, input, continuous, none, "rad", -1e6, 1e6,                                 \
       "measured motor angle theta_M (encoder, rad)")                                                      \
-    A(Real, omega_M, 6, input, continuous, none, "rad/s", -FMU_INF, FMU_INF,                               \
+    A(Real, omega_M, 6, input, continuous, none, "rad/s", -1e7, 1e7,                               \
       "measured motor velocity (rad/s); used only if use_omega_M, else the backward difference of theta_M") \
     /* ---- outputs (the command computed from the inputs sampled at t, held over [t, t + Ts)) */         \
     MC_OUT(A, u, "V", "motor current reference u sent to the drives: u_servo + tau_TVFB + tau_FF, "        \
@@ -51,16 +53,16 @@
     MC_OUT(A, omega_M_meas, "rad/s", "motor velocity used by servo and observer: backward difference of "  \
            "theta_M, or the omega_M input (rad/s)")                                                        \
     /* ---- control law parameters (Table 2) */                                                           \
-    S(Real, Ts, parameter, fixed, exact, "s", 0, FMU_INF,                                                  \
+    S(Real, Ts, parameter, fixed, exact, "s", 1e-6, 1,                                                  \
       "control interval Ts (s); a communication step must be a whole multiple of it")                     \
-    A(Real, k_PP, 6, parameter, fixed, exact, "1/s", 0, FMU_INF, "position loop gain k_PP (eq. 6; 1/s)")    \
-    A(Real, k_FV, 6, parameter, fixed, exact, "", 0, FMU_INF,                                              \
+    A(Real, k_PP, 6, parameter, fixed, exact, "1/s", 0, 1e5, "position loop gain k_PP (eq. 6; 1/s)")    \
+    A(Real, k_FV, 6, parameter, fixed, exact, "", 0, 100,                                              \
       "feedforward gain of the velocity reference in the FF-I-P loop k_FV (eq. 6)")                       \
-    A(Real, t_IV, 6, parameter, fixed, exact, "s", 0, FMU_INF,                                             \
+    A(Real, t_IV, 6, parameter, fixed, exact, "s", 1e-5, 1e3,                                             \
       "integral time constant of the velocity loop t_IV (eqs. 6, 10, 12; s, > 0)")                         \
-    A(Real, k_PV, 6, parameter, fixed, exact, "V.s/rad", 0, FMU_INF,                                       \
+    A(Real, k_PV, 6, parameter, fixed, exact, "V.s/rad", 0, 1e4,                                       \
       "proportional velocity gain k_PV (eqs. 6, 10, 12; V s/rad)")                                        \
-    A(Real, k_TV, 6, parameter, fixed, exact, "V.s/rad", -FMU_INF, FMU_INF,                                \
+    A(Real, k_TV, 6, parameter, fixed, exact, "V.s/rad", -1e4, 1e4,                                \
       "torsion-angular-velocity feedback gain k_TV (eq. 11; V s/rad)")                                     \
     S(Boolean, enable_TVFB, parameter, fixed, exact, "", 0, 1, "add the TVFB tau_TVFB (eq. 11) to u")      \
     S(Boolean, enable_FF, parameter, fixed, exact, "", 0, 1,                                               \
@@ -69,12 +71,12 @@
       "feedforward term tau_FF1 (PI delay compensation), if enable_FF")                                   \
     S(Boolean, enable_FF2, parameter, fixed, exact, "", 0, 1,                                              \
       "feedforward term tau_FF2 (rigid-joint inverse dynamics), if enable_FF")                            \
-    S(Real, lpf5_fc, parameter, fixed, exact, "Hz", 0, FMU_INF,                                            \
+    S(Real, lpf5_fc, parameter, fixed, exact, "Hz", 0, 1e5,                                            \
       "cut-off of the first-order low-pass filter on joint 5's command and observer input (Hz; 0: off)")  \
     S(Boolean, lpf5_in_observer, parameter, fixed, exact, "", 0, 1,                                        \
       "the joint-5 filter also acts on the observer's PI correction (the paper: the filter is in the "     \
       "observer's joint-5 current reference)")                                                            \
-    A(Real, u_max, 6, parameter, fixed, exact, "V", 0, FMU_INF,                                            \
+    A(Real, u_max, 6, parameter, fixed, exact, "V", 0, 1e6,                                            \
       "saturation of the motor command |u| <= u_max (V; default: effectively none)")                      \
     S(Boolean, deflection_compensation, parameter, fixed, exact, "", 0, 1,                                 \
       "static deflection compensation theta_MR = (q_ref + K_G^-1 g_L(q_ref)) / n_G (SPEC 4.6)")            \
@@ -83,16 +85,16 @@
     /* ---- observer options (eqs. 8-10) */                                                               \
     S(Boolean, observer_gravity, parameter, fixed, exact, "", 0, 1,                                        \
       "include g_L in the observer's link equation (9) (false: the paper's printed form)")                \
-    S(Integer, observer_substeps, parameter, fixed, exact, "", 1, 10000,                                   \
+    S(Integer, observer_substeps, parameter, fixed, exact, "", 1, 1000,                                   \
       "RK4 sub-steps of the observer per control interval Ts")                                            \
     S(Integer, observer_friction, parameter, fixed, exact, "", 0, 2,                                       \
       "observer's motor Coulomb friction: 0 none, 1 stick-slip with stop events (default), "               \
       "2 smooth f_M tanh(omega/observer_omega_c)")                                                        \
-    S(Real, observer_omega_c, parameter, fixed, exact, "rad/s", 1e-9, FMU_INF,                             \
+    S(Real, observer_omega_c, parameter, fixed, exact, "rad/s", 1e-9, 1e3,                             \
       "velocity scale of the observer's smooth friction (observer_friction = 2; rad/s)")                  \
-    S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+    S(Real, omega_M_max, parameter, fixed, exact, "rad/s", 1e-3, 1e7,                                     \
       "observer motor speed beyond which the observer is declared diverged (error; rad/s)")               \
-    S(Real, omega_L_max, parameter, fixed, exact, "rad/s", 0, FMU_INF,                                     \
+    S(Real, omega_L_max, parameter, fixed, exact, "rad/s", 1e-3, 1e5,                                     \
       "observer link speed beyond which the observer is declared diverged (error; rad/s)")                \
     S(Boolean, check_workspace, parameter, fixed, exact, "", 0, 1,                                         \
       "at initialisation, refuse link parameters whose M_L is not positive definite on a posture grid")   \

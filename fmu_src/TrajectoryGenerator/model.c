@@ -47,6 +47,8 @@ FMU_VARIABLE_TABLE(TRAJECTORY_GENERATOR_VARIABLES, VARIABLES);
 #define CP_CHECK_SAMPLES 200
 /** Largest change of a joint angle between two check samples before the IK is declared discontinuous (rad). */
 #define CP_MAX_JUMP 0.2
+/** Largest communication step per fmi2DoStep (s); a step's work does not depend on h. */
+#define TG_MAX_STEP 1.0e4
 
 /** Internal state (after the variables in model memory; plain data, no pointers). */
 typedef struct ModelState {
@@ -538,6 +540,28 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     return fmi2OK;
 }
 
+/**
+ * Checks a restored state (ModelInfo.validate_state; the framework has checked every variable,
+ * step_joint and mode included, against its table row). Initialised: the clock is finite and
+ * ordered, and initialising a copy again from its parameters (the same checks as
+ * fmi2ExitInitializationMode: joint limits, the whole CP path) succeeds and gives exactly the
+ * CP corners, arm configuration and edge time the state holds.
+ */
+static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int phase)
+{
+    const Model *m = (const Model *)mem;
+    Model g;
+    if (phase != FMU_STEP_COMPLETE && phase != FMU_TERMINATED) return fmi2OK;
+    if (!isfinite(m->s.t0) || !isfinite(m->s.time) || m->s.time < m->s.t0)
+        return fmu_error(inst, "restored state: invalid clock (start %g s, time %g s)", m->s.t0, m->s.time);
+    g = *m;
+    if (model_initialize(inst, &g, m->s.t0) != fmi2OK) return fmi2Error;
+    if (m->v.mode == 2 && (memcmp(&g.s.arm, &m->s.arm, sizeof g.s.arm) != 0 ||
+                           memcmp(g.s.corner, m->s.corner, sizeof g.s.corner) != 0 || g.s.T_edge != m->s.T_edge))
+        return fmu_error(inst, "restored state: the CP square data differ from those of the parameters");
+    return fmi2OK;
+}
+
 /** Computes the references at the current communication point and the tip by forward kinematics. */
 static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
 {
@@ -593,4 +617,6 @@ const ModelInfo MODEL_INFO = {
     model_initialize,
     model_do_step,
     model_update_outputs,
+    TG_MAX_STEP,
+    model_validate_state,
 };

@@ -3,6 +3,8 @@
  * Rows: S(type, name, causality, variability, initial, unit, min, max, description) for scalars,
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
+ * Every parameter has a finite, realistic [min, max] (gen_model_description refuses a row without
+ * one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
  * No inputs: the references are functions of the communication-point time and the parameters.
  */
 #ifndef TRAJECTORY_GENERATOR_VARIABLES_H
@@ -38,35 +40,35 @@
     TG_P(S, Integer, mode, "", 1, 4,                                                                           \
          "1 PTP reciprocal motion q_A <-> q_B (Fig. 8, default), 2 CP square (Fig. 11), 3 motor-velocity "    \
          "step on one joint, 4 Fourier excitation around q_A")                                                \
-    TG_PA(A, Real, q_A, 6, "rad", -FMU_INF, FMU_INF,                                                           \
+    TG_PA(A, Real, q_A, 6, "rad", -7, 7,                                                           \
           "PTP start/end posture A; hold posture of the velocity step and centre of the excitation")         \
-    TG_PA(A, Real, q_B, 6, "rad", -FMU_INF, FMU_INF, "PTP posture B")                                         \
-    TG_P(S, Real, t_start, "s", 0, FMU_INF,                                                                    \
+    TG_PA(A, Real, q_B, 6, "rad", -7, 7, "PTP posture B")                                         \
+    TG_P(S, Real, t_start, "s", 0, 1e6,                                                                    \
          "initial hold after the start time before the first PTP move, the CP square or the excitation")     \
-    TG_PA(A, Real, tcp, 3, "m", -FMU_INF, FMU_INF,                                                             \
+    TG_PA(A, Real, tcp, 3, "m", -2, 2,                                                             \
           "tool centre point in frame 6 (the plant's default: flange centre, 0.085 m along z6)")              \
     /* ---- PTP (mode 1) */                                                                                    \
-    TG_P(S, Real, T_move, "s", 0, FMU_INF, "duration of each PTP move (> 0)")                                 \
-    TG_P(S, Real, T_dwell, "s", 0, FMU_INF, "dwell at each end of the PTP motion")                            \
+    TG_P(S, Real, T_move, "s", 1e-3, 1e4, "duration of each PTP move")                                 \
+    TG_P(S, Real, T_dwell, "s", 0, 1e4, "dwell at each end of the PTP motion")                            \
     TG_P(S, Integer, ptp_order, "", 7, 9,                                                                      \
          "order of the rest-to-rest polynomial: 7 (jerk continuous, snap jumps at move start/end) or 9 "      \
          "(snap continuous)")                                                                                 \
     TG_P(S, Integer, n_cycles, "", 0, 1000000000, "PTP cycles A->B->A before holding q_A (0: forever)")       \
     /* ---- CP square (mode 2) */                                                                              \
-    TG_P(S, Real, square_side, "m", 0, FMU_INF, "side of the CP square (> 0)")                                \
-    TG_PA(A, Real, square_centre, 3, "m", -FMU_INF, FMU_INF,                                                   \
+    TG_P(S, Real, square_side, "m", 1e-4, 10, "side of the CP square")                                \
+    TG_PA(A, Real, square_centre, 3, "m", -5, 5,                                                   \
           "centre of the CP square (floor frame); the square is horizontal, the tool vertical-down")          \
-    TG_P(S, Real, square_angle, "rad", -FMU_INF, FMU_INF,                                                      \
+    TG_P(S, Real, square_angle, "rad", -100, 100,                                                      \
          "direction of edge P1->P2 about z0 (0: along +X0); corners P1..P4 counter-clockwise seen from above, " \
          "P1 = centre + R(angle) (-s/2, -s/2)")                                                               \
-    TG_P(S, Real, tool_yaw, "rad", -FMU_INF, FMU_INF,                                                          \
+    TG_P(S, Real, tool_yaw, "rad", -100, 100,                                                          \
          "tool orientation about the vertical: x6 = (cos yaw, sin yaw, 0), z6 = -z0")                        \
-    TG_P(S, Real, v_path, "m/s", 0, FMU_INF, "cruise speed along each edge (> 0)")                            \
-    TG_P(S, Real, T_acc, "s", 0, FMU_INF,                                                                      \
+    TG_P(S, Real, v_path, "m/s", 1e-4, 10, "cruise speed along each edge")                            \
+    TG_P(S, Real, T_acc, "s", 1e-4, 100,                                                                      \
          "duration of the acceleration and of the deceleration ramp of each edge (> 0; needs v_path T_acc <= " \
          "square_side); the speed ramp is a 9th-order smoothstep, so position derivatives up to the 5th are " \
          "continuous")                                                                                        \
-    TG_P(S, Real, T_corner, "s", 0, FMU_INF, "dwell at each corner after an edge")                           \
+    TG_P(S, Real, T_corner, "s", 0, 1e4, "dwell at each corner after an edge")                           \
     TG_P(S, Integer, n_laps, "", 1, 1000000000, "laps around the square before holding at P1")               \
     TG_P(S, Boolean, ik_back, "", 0, 1, "IK configuration: wrist centre behind the joint-1 axis (false: front)") \
     TG_P(S, Boolean, ik_elbow_down, "", 0, 1,                                                                  \
@@ -77,18 +79,18 @@
          "comes closer to the joint-1 axis than this times 1 m")                                               \
     /* ---- velocity step (mode 3) */                                                                          \
     TG_P(S, Integer, step_joint, "", 1, 6, "joint of the velocity step (1..6)")                               \
-    TG_P(S, Real, step_velocity, "rad/s", -FMU_INF, FMU_INF,                                                   \
+    TG_P(S, Real, step_velocity, "rad/s", -1e4, 1e4,                                                   \
          "motor-side velocity of the step; the link side moves at n_G step_velocity")                        \
-    TG_PA(A, Real, n_G, 6, "", 0, 1, "gear ratios n_G = link angle / motor angle (0 < n_G <= 1)")             \
-    TG_P(S, Real, step_time, "s", 0, FMU_INF, "start of the velocity step after the start time")              \
-    TG_P(S, Real, step_duration, "s", 0, FMU_INF, "duration of the velocity step")                            \
+    TG_PA(A, Real, n_G, 6, "", 1e-4, 1, "gear ratios n_G = link angle / motor angle")             \
+    TG_P(S, Real, step_time, "s", 0, 1e6, "start of the velocity step after the start time")              \
+    TG_P(S, Real, step_duration, "s", 0, 1e6, "duration of the velocity step")                            \
     /* ---- excitation (mode 4) */                                                                             \
-    TG_P(S, Real, exc_f0, "Hz", 0, FMU_INF, "base frequency of the Fourier excitation (> 0)")                 \
-    TG_PA(A, Real, exc_a, 30, "rad", -FMU_INF, FMU_INF,                                                        \
+    TG_P(S, Real, exc_f0, "Hz", 1e-3, 100, "base frequency of the Fourier excitation")                 \
+    TG_PA(A, Real, exc_a, 30, "rad", -7, 7,                                                        \
           "sine amplitudes: exc_a[5 (i-1) + k] multiplies sin(2 pi k exc_f0 t) in joint i, k = 1..5")        \
-    TG_PA(A, Real, exc_b, 30, "rad", -FMU_INF, FMU_INF,                                                        \
+    TG_PA(A, Real, exc_b, 30, "rad", -7, 7,                                                        \
           "cosine amplitudes: exc_b[5 (i-1) + k] multiplies cos(2 pi k exc_f0 t) in joint i, k = 1..5")      \
-    TG_P(S, Real, exc_ramp, "s", 0, FMU_INF,                                                                   \
+    TG_P(S, Real, exc_ramp, "s", 1e-3, 1e6,                                                                   \
          "fade-in of the excitation (> 0): q = q_A + w(t) f(t), w a 9th-order smoothstep from 0 to 1")
 
 #endif /* TRAJECTORY_GENERATOR_VARIABLES_H */

@@ -99,6 +99,7 @@ static fmi2Status refresh(FMUInstance *inst)
     if (!inst->dirty || inst->phase == FMU_ERROR || inst->phase == FMU_INSTANTIATED) return fmi2OK;
     if (inst->phase == FMU_INIT_MODE) s = inst->info->initialize(inst, inst->model, inst->t0);
     if (s < fmi2Error) s = inst->info->update_outputs(inst, inst->model);
+    if (s < fmi2Error && fmu_check_outputs_finite(inst, "outputs", inst->model) != fmi2OK) s = fmi2Error;
     if (s < fmi2Error) inst->dirty = 0;
     return s;
 }
@@ -140,6 +141,25 @@ static int settable(const FMUInstance *inst, const FMUVariable *var)
     return 1;
 }
 
+/**
+ * The guarantee that no call returns a non-finite Real with fmi2OK/fmi2Warning (issue 11): s, or
+ * fmi2Error naming the first of the nvr values about to be returned that is not finite.
+ */
+static fmi2Status nonfinite_value(FMUInstance *inst, const char *func, const fmi2ValueReference vr[], size_t nvr,
+                                  const double *value, fmi2Status s)
+{
+    size_t i;
+    for (i = 0; i < nvr; i++)
+        if (!isfinite(value[i])) {
+            int k;
+            char nm[96];
+            const FMUVariable *var = find(inst, vr[i], &k);
+            return fmu_error(inst, "%s: %s = %g at t = %.17g s is not finite (the model's state is broken)", func,
+                             fmu_full_name(var, k, nm, sizeof nm), value[i], inst->time);
+        }
+    return s;
+}
+
 /** Shared body of fmi2GetReal/Integer/Boolean. */
 static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
                              size_t nvr, void *value)
@@ -163,6 +183,7 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
         if (type == FMU_Real) ((double *)value)[i] = *(const double *)addr(inst, var, k);
         else ((int *)value)[i] = *(const int *)addr(inst, var, k);
     }
+    if (type == FMU_Real) return nonfinite_value(inst, func, vr, nvr, (const double *)value, s);
     return s;
 }
 
@@ -253,12 +274,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     const char *why = NULL;
     (void)fmuResourceLocation; /* the models need no resources */
     (void)visible;
-    if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
+    if (!functions) return NULL; /* no logger to tell */
     memset(&tmp, 0, sizeof tmp); /* a stack instance, only to report errors through the logger */
     tmp.cb = *functions;
     tmp.name = (char *)(instanceName ? instanceName : "?");
     tmp.log_mask = loggingOn ? FMU_LOG_MASK_ALL : FMU_LOG_MASK_OFF;
-    if (!instanceName || !instanceName[0]) why = "instanceName is NULL or empty";
+    if (!functions->allocateMemory || !functions->freeMemory)
+        why = "the callback functions allocateMemory and freeMemory are required (canNotUseMemoryManagementFunctions=false)";
+    else if (!instanceName || !instanceName[0]) why = "instanceName is NULL or empty";
     else if (fmuType != fmi2CoSimulation) why = "this FMU supports co-simulation only (fmuType must be fmi2CoSimulation)";
     else if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) why = "fmuGUID does not match the GUID of this binary (" MODEL_GUID ")";
     if (why) {
@@ -337,6 +360,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     if (s >= fmi2Error) return settle(inst, s);
     s = inst->info->update_outputs(inst, inst->model);
     if (s >= fmi2Error) return settle(inst, s);
+    if (fmu_check_outputs_finite(inst, "fmi2ExitInitializationMode", inst->model) != fmi2OK) return settle(inst, fmi2Error);
     inst->dirty = 0;
     inst->phase = FMU_STEP_COMPLETE;
     return s;
@@ -440,19 +464,60 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     return fmi2OK;
 }
 
-/** Is s a state written by this model? */
+/** Is p exactly one of the FMI states an instance of this framework can be in? (FMU_STEP_FAILED is
+ *  never entered: failures are errors.) */
+static int legal_phase(FMUPhase p)
+{
+    switch (p) {
+    case FMU_INSTANTIATED: case FMU_INIT_MODE: case FMU_STEP_COMPLETE: case FMU_TERMINATED: case FMU_ERROR: return 1;
+    default: return 0;
+    }
+}
+
+/** Does the header of s say it is a state written by this model (magic, size, GUID, one legal phase)? */
 static int valid_state(const FMUInstance *inst, const SavedState *s)
 {
     return s && s->magic == STATE_MAGIC && s->size == inst->info->model_size &&
-           strncmp(s->guid, MODEL_GUID, sizeof s->guid) == 0 && (s->phase & ANY_STATE);
+           strncmp(s->guid, MODEL_GUID, sizeof s->guid) == 0 && memchr(s->guid, 0, sizeof s->guid) &&
+           legal_phase(s->phase);
+}
+
+/**
+ * A restored state is untrusted input (issue 11): checks the header (valid_state), the clock,
+ * every variable against its table row as fmi2SetXXX would (outputs finite, except in the Error
+ * state, where nothing is computed from the model memory), then the model's own checks of its
+ * internal state (ModelInfo.validate_state). The model memory is checked in `scratch`, an
+ * aligned copy (model_size bytes) the caller provides. fmi2OK or fmi2Error with messages.
+ */
+static fmi2Status check_saved_state(FMUInstance *inst, const char *func, const SavedState *s, void *scratch)
+{
+    if (!valid_state(inst, s))
+        return fmu_error(inst, "%s: not a state of this model (magic, size, GUID or FMI state %#x)", func,
+                         s ? (unsigned)s->phase : 0u);
+    if (!isfinite(s->t0) || !isfinite(s->time) || s->time < s->t0 || (s->dirty != 0 && s->dirty != 1))
+        return fmu_error(inst, "%s: the state's clock is invalid (start time %g s, time %g s, dirty flag %d)", func, s->t0,
+                         s->time, s->dirty);
+    memcpy(scratch, s->model, inst->info->model_size);
+    if (fmu_check_variables(inst, func, scratch, s->phase != FMU_ERROR) != fmi2OK) return fmi2Error;
+    if (inst->info->validate_state(inst, scratch, (int)s->phase) != fmi2OK)
+        return fmu_error(inst, "%s: the model refused the state's internal data (see above)", func);
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
     const SavedState *s = (const SavedState *)FMUstate;
+    void *model;
     FMU_BEGIN(fmi2SetFMUstate, MASK_SetFMUstate);
     if (!valid_state(inst, s)) return settle(inst, fmu_error(inst, "fmi2SetFMUstate: not a state of this model"));
-    memcpy(inst->model, s->model, inst->info->model_size);
+    model = inst->cb.allocateMemory(1, inst->info->model_size);
+    if (!model) return settle(inst, fmu_error(inst, "fmi2SetFMUstate: out of memory"));
+    if (check_saved_state(inst, "fmi2SetFMUstate", s, model) != fmi2OK) {
+        inst->cb.freeMemory(model);
+        return settle(inst, fmi2Error);
+    }
+    inst->cb.freeMemory(inst->model); /* the checked copy becomes the model memory */
+    inst->model = model;
     inst->phase = s->phase;
     inst->t0 = s->t0;
     inst->time = s->time;
@@ -491,21 +556,36 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate)
 {
-    SavedState *s;
+    SavedState *s, *old;
+    void *scratch;
+    int ok;
     FMU_BEGIN(fmi2DeSerializeFMUstate, MASK_GetFMUstate);
     if (!serializedState || !FMUstate) return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: NULL argument"));
     if (size != state_bytes(inst))
         return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: %zu bytes given, a state of this model has %zu", size,
                                       state_bytes(inst)));
     s = (SavedState *)inst->cb.allocateMemory(1, size);
-    if (!s) return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: out of memory"));
-    memcpy(s, serializedState, size);
-    if (!valid_state(inst, s)) {
-        inst->cb.freeMemory(s);
-        return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: the bytes are not a state of this model (magic, size or GUID)"));
+    scratch = inst->cb.allocateMemory(1, inst->info->model_size);
+    if (!s || !scratch) {
+        if (s) inst->cb.freeMemory(s);
+        if (scratch) inst->cb.freeMemory(scratch);
+        return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: out of memory"));
     }
-    if (*FMUstate) inst->cb.freeMemory(*FMUstate);
-    *FMUstate = s;
+    memcpy(s, serializedState, size);
+    ok = check_saved_state(inst, "fmi2DeSerializeFMUstate", s, scratch) == fmi2OK;
+    inst->cb.freeMemory(scratch);
+    if (!ok) {
+        inst->cb.freeMemory(s);
+        return settle(inst, fmu_error(inst, "fmi2DeSerializeFMUstate: the bytes are not a valid state of this model"));
+    }
+    /* a non-NULL *FMUstate stays the importer's: reused if it is a state of this model, never freed */
+    old = (SavedState *)*FMUstate;
+    if (old && old->magic == STATE_MAGIC && old->size == inst->info->model_size) {
+        memcpy(old, s, size);
+        inst->cb.freeMemory(s);
+    } else {
+        *FMUstate = s;
+    }
     return fmi2OK;
 }
 
@@ -545,11 +625,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!isfinite(h) || h <= 0.0)
         return settle(inst, fmu_error(inst, "fmi2DoStep: communicationStepSize = %g must be > 0", h));
+    if (h > inst->info->max_step)
+        return settle(inst, fmu_error(inst, "fmi2DoStep: communicationStepSize = %.17g s refused: larger than this FMU's "
+                                            "maximum step per call, %g s (split the step)", h, inst->info->max_step));
     if (!isfinite(t) || fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(inst->time)))
         return settle(inst, fmu_error(inst, "fmi2DoStep: currentCommunicationPoint %.17g does not match the FMU's time %.17g",
                                       t, inst->time));
+    if (!isfinite(t + h))
+        return settle(inst, fmu_error(inst, "fmi2DoStep: the end of the step t + h = %g is not finite", t + h));
     s = inst->info->do_step(inst, inst->model, t, h);
     if (s >= fmi2Error) return settle(inst, s);
+    if (fmu_check_outputs_finite(inst, "fmi2DoStep", inst->model) != fmi2OK) return settle(inst, fmi2Error);
     inst->time = t + h; /* the master's communication point, never a running sum inside the FMU */
     inst->dirty = 1;
     return s;

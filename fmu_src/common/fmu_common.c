@@ -84,3 +84,61 @@ fmi2Status fmu_check_value(const FMUInstance *inst, const FMUVariable *var, int 
     return fmi2OK;
 }
 
+
+/** Value of element k of var in model memory mem, as a double (Integer and Boolean converted). */
+static double stored_value(const FMUVariable *var, const void *mem, int k)
+{
+    const char *p = (const char *)mem + var->offset;
+    return var->type == FMU_Real ? ((const double *)p)[k] : (double)((const int *)p)[k];
+}
+
+/** Is var computed by the model (output, calculated parameter, local) rather than set by the importer? */
+static int computed(const FMUVariable *var)
+{
+    return var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter ||
+           var->causality == FMU_CAUS_local;
+}
+
+fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const void *mem, int with_outputs)
+{
+    const ModelInfo *info = inst->info;
+    size_t r;
+    for (r = 0; r < info->nvars; r++) {
+        const FMUVariable *var = &info->vars[r];
+        int k, n = var->count ? var->count : 1;
+        if (computed(var) && !with_outputs) continue;
+        for (k = 0; k < n; k++) {
+            const double x = stored_value(var, mem, k);
+            /* the same test as fmi2SetXXX (fmu_check_value); a Boolean is stored as 0 or 1 exactly */
+            if (!(x >= var->min && x <= var->max && isfinite(x)) ||
+                (var->type == FMU_Boolean && x != 0.0 && x != 1.0)) {
+                char nm[96];
+                if (var->type == FMU_Boolean)
+                    return fmu_error(inst, "%s: %s = %g refused: a Boolean is stored as 0 or 1", what,
+                                     fmu_full_name(var, k, nm, sizeof nm), x);
+                fmu_check_value(inst, var, k, x); /* the message fmi2SetXXX would give */
+                return fmu_error(inst, "%s: %s is not a legal value (see above)", what, fmu_full_name(var, k, nm, sizeof nm));
+            }
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmu_check_outputs_finite(const FMUInstance *inst, const char *what, const void *mem)
+{
+    const ModelInfo *info = inst->info;
+    size_t r;
+    for (r = 0; r < info->nvars; r++) {
+        const FMUVariable *var = &info->vars[r];
+        int k, n = var->count ? var->count : 1;
+        if (var->type != FMU_Real || !computed(var)) continue;
+        for (k = 0; k < n; k++) {
+            const double x = stored_value(var, mem, k);
+            if (!isfinite(x)) {
+                char nm[96];
+                return fmu_error(inst, "%s: output %s = %g is not finite", what, fmu_full_name(var, k, nm, sizeof nm), x);
+            }
+        }
+    }
+    return fmi2OK;
+}

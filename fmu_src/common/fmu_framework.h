@@ -118,6 +118,18 @@ typedef struct ModelInfo {
     fmi2Status (*do_step)(struct FMUInstance *inst, void *model, double t, double h);
     /** Computes the outputs from the current state and inputs (called before a get when dirty). */
     fmi2Status (*update_outputs)(struct FMUInstance *inst, void *model);
+    /** Largest communicationStepSize one fmi2DoStep accepts (s): the documented bound on the work
+     *  of one call (fmi2DoStep refuses a larger h with fmi2Error). */
+    double max_step;
+    /**
+     * Checks the model memory of a restored FMU state (fmi2SetFMUstate, fmi2DeSerializeFMUstate)
+     * before it is used: the framework has already checked every variable against its table row
+     * (fmu_check_variables); the model re-runs its own parameter checks and checks its internal
+     * state (indices and counts in range, numbers finite, consistency such as M_L positive
+     * definite) as far as the FMI state `phase` (an FMUPhase, exactly one bit) has computed it.
+     * Returns fmi2OK, or fmi2Error with a message naming the first bad quantity.
+     */
+    fmi2Status (*validate_state)(struct FMUInstance *inst, const void *model, int phase);
 } ModelInfo;
 
 /** FMI 2.0 co-simulation states (bit mask values, so allowed-call sets are masks). */
@@ -168,6 +180,18 @@ fmi2Status fmu_error(const FMUInstance *inst, const char *fmt, ...)
 
 /** Checks a value about to be set against its table row; returns fmi2Error with a message if bad. */
 fmi2Status fmu_check_value(const FMUInstance *inst, const FMUVariable *var, int element, double value);
+
+/**
+ * Checks every variable stored in model memory `mem` against its table row (range, finite,
+ * Booleans 0 or 1), as fmi2SetXXX checks a value: parameters and inputs always, outputs and
+ * calculated parameters (finite) only if `with_outputs`. `what` prefixes the message (e.g.
+ * "fmi2SetFMUstate"). Returns fmi2OK or fmi2Error naming the first bad element.
+ */
+fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const void *mem, int with_outputs);
+
+/** Checks that every Real output and calculated parameter in `mem` is finite; fmi2Error naming the
+ *  first one that is not (`what` prefixes the message). */
+fmi2Status fmu_check_outputs_finite(const FMUInstance *inst, const char *what, const void *mem);
 
 /** Writes the full FMI name of element k of var ("name" or "name[k+1]") into buf; returns buf. */
 const char *fmu_full_name(const FMUVariable *var, int k, char *buf, size_t n);

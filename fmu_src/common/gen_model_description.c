@@ -265,10 +265,38 @@ static void check_table(const ModelInfo *mi)
             fprintf(stderr, "gen_model_description: variable %s: inconsistent table row (%d)\n", v->name, bad);
             exit(1);
         }
+        /* issue 11: every value an importer can set has a finite, declared range, enforced by
+         * fmi2SetXXX and on every restored state from this one row */
+        if ((v->causality == FMU_CAUS_parameter || v->causality == FMU_CAUS_input) &&
+            !(isfinite(v->min) && isfinite(v->max) && v->min <= v->max)) {
+            fprintf(stderr, "gen_model_description: variable %s: a parameter or input needs a finite range min <= max "
+                            "in its table row (realistic limits, not -FMU_INF/FMU_INF)\n", v->name);
+            exit(1);
+        }
     }
     if (next != mi->nvr) {
         fprintf(stderr, "gen_model_description: %u value references, table covers %u\n", mi->nvr, next);
         exit(1);
+    }
+}
+
+/** Checks that every start value (compiled default) lies within its variable's range. */
+static void check_defaults(const ModelInfo *mi, const void *defaults)
+{
+    size_t i;
+    int k;
+    for (i = 0; i < mi->nvars; i++) {
+        const FMUVariable *v = &mi->vars[i];
+        const char *p = (const char *)defaults + v->offset;
+        if (!has_start(v)) continue;
+        for (k = 0; k < (v->count ? v->count : 1); k++) {
+            const double x = v->type == FMU_Real ? ((const double *)p)[k] : (double)((const int *)p)[k];
+            if (!(x >= v->min && x <= v->max)) {
+                fprintf(stderr, "gen_model_description: the default of %s[%d] = %.17g is outside its range [%g, %g]\n",
+                        v->name, k + 1, x, v->min, v->max);
+                exit(1);
+            }
+        }
     }
 }
 
@@ -286,6 +314,11 @@ int main(int argc, char **argv)
     defaults = calloc(1, MODEL_INFO.model_size);
     if (!defaults) return 2;
     MODEL_INFO.set_defaults(defaults);
+    check_defaults(&MODEL_INFO, defaults);
+    if (!(MODEL_INFO.max_step > 0) || !MODEL_INFO.validate_state) {
+        fprintf(stderr, "gen_model_description: ModelInfo needs max_step > 0 and a validate_state hook\n");
+        return 1;
+    }
     description(&t, &MODEL_INFO, defaults, "", argc - 4, argv + 4);
     h1 = fnv1a(t.s, 14695981039346656037ull);
     h2 = fnv1a(t.s, h1 ^ 0x9e3779b97f4a7c15ull);

@@ -23,6 +23,8 @@ int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock
 {
     double M[RM_NJ * RM_NJ], h[RM_NJ], tauG[EJ_NJ], b[EJ_NJ];
     int i;
+    for (i = 0; i < EJ_NX; i++) /* an overflowed stage: say so, rather than "M_L not positive definite" */
+        if (!isfinite(x[i])) return EJ_ERR_NONFINITE;
     ej_gear_torque(p, x, tauG);
     for (i = 0; i < EJ_NJ; i++) { /* (1) motor side: m_M th''_M = e u - d_M th'_M - f_M sgn - n_G tau_G */
         double fr;
@@ -38,7 +40,7 @@ int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock
     /* (2) link side: M_L th''_L = tau_G + tau_dist - (c_L + g_L) - D_L th'_L */
     rm_dynamics(x + EJ_XL, x + EJ_WL, p->pi, p->gravity, M, h);
     for (i = 0; i < EJ_NJ; i++) b[i] = tauG[i] + in->tau_dist[i] - h[i] - p->d_L[i] * x[EJ_WL + i];
-    if (la_cholesky(M, EJ_NJ) != 0) return -1;
+    if (la_cholesky(M, EJ_NJ) != 0) return EJ_ERR_NOT_PD;
     la_cholesky_solve(M, EJ_NJ, b);
     for (i = 0; i < EJ_NJ; i++) {
         dx[EJ_XL + i] = x[EJ_WL + i];
@@ -52,14 +54,14 @@ static int rk4(const EJParams *p, const EJInput *in, const double *x, double dt,
                double *x1)
 {
     double k1[EJ_NX], k2[EJ_NX], k3[EJ_NX], k4[EJ_NX], y[EJ_NX];
-    int i;
-    if (ej_rhs(p, in, x, lock, s, k1)) return -1;
+    int i, r;
+    if ((r = ej_rhs(p, in, x, lock, s, k1)) != 0) return r;
     for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k1[i];
-    if (ej_rhs(p, in, y, lock, s, k2)) return -1;
+    if ((r = ej_rhs(p, in, y, lock, s, k2)) != 0) return r;
     for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k2[i];
-    if (ej_rhs(p, in, y, lock, s, k3)) return -1;
+    if ((r = ej_rhs(p, in, y, lock, s, k3)) != 0) return r;
     for (i = 0; i < EJ_NX; i++) y[i] = x[i] + dt * k3[i];
-    if (ej_rhs(p, in, y, lock, s, k4)) return -1;
+    if ((r = ej_rhs(p, in, y, lock, s, k4)) != 0) return r;
     for (i = 0; i < EJ_NX; i++) x1[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     return 0;
 }
@@ -106,14 +108,14 @@ void ej_friction_modes(const EJParams *p, const EJInput *in, const double *x, in
 int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
 {
     double rem = dt;
-    int events = 0;
+    int events = 0, r;
     while (rem > 0.0) {
         int lock[EJ_NJ], i, kmin = -1;
         double s[EJ_NJ], x1[EJ_NX], frac = 2.0;
         ej_friction_modes(p, in, st->x, st->stuck, lock, s);
         for (i = 0; i < EJ_NJ; i++)
             if (lock[i]) st->x[EJ_WM + i] = 0.0;
-        if (rk4(p, in, st->x, rem, lock, s, x1)) return -1;
+        if ((r = rk4(p, in, st->x, rem, lock, s, x1)) != 0) return r;
         if (p->friction_model == 1)
             for (i = 0; i < EJ_NJ; i++) {
                 double w0 = st->x[EJ_WM + i] * s[i], w1 = x1[EJ_WM + i] * s[i], fr;
@@ -137,7 +139,7 @@ int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
         events++;
         st->n_events++;
         if (frac > 0.0) {
-            if (rk4(p, in, st->x, frac * rem, lock, s, x1)) return -1;
+            if ((r = rk4(p, in, st->x, frac * rem, lock, s, x1)) != 0) return r;
             memcpy(st->x, x1, sizeof x1);
         }
         st->x[EJ_WM + kmin] = 0.0; /* the motor stops here */

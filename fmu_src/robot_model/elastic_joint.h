@@ -21,6 +21,8 @@
 #define EJ_WM 6      /* offset of the motor velocities th'_M (rad/s) */
 #define EJ_XL 12     /* offset of the link angles th_L (rad) */
 #define EJ_WL 18     /* offset of the link velocities th'_L (rad/s) */
+#define EJ_ERR_NOT_PD (-1)    /* return code: M_L(th_L) is not positive definite */
+#define EJ_ERR_NONFINITE (-2) /* return code: an RK4 stage (the state it is evaluated at) is not finite */
 
 /** Parameters of the elastic-joint model. */
 typedef struct EJParams {
@@ -62,11 +64,13 @@ void ej_gear_torque(const EJParams *p, const double *x, double tauG[EJ_NJ]);
 void ej_friction_modes(const EJParams *p, const EJInput *in, const double *x, int stuck[EJ_NJ], int lock[EJ_NJ],
                        double s[EJ_NJ]);
 
-/** dx/dt of eqs. (1)-(2) at x for fixed modes; returns 0, or -1 if M_L(th_L) is not positive definite. */
+/** dx/dt of eqs. (1)-(2) at x for fixed modes; returns 0, EJ_ERR_NONFINITE if x is not finite (an
+ *  overflowing RK4 stage), or EJ_ERR_NOT_PD if M_L(th_L) is not positive definite. */
 int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
            double dx[EJ_NX]);
 
-/** One RK4 sub-step of dt (s) with friction stop events; returns 0, or -1 if M_L is not PD. */
+/** One RK4 sub-step of dt (s) with friction stop events; returns 0 or the first ej_rhs error
+ *  (EJ_ERR_NONFINITE, EJ_ERR_NOT_PD). */
 int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt);
 
 /**

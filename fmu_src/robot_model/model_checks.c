@@ -2,6 +2,7 @@
  * model_checks.c — parameter checks shared by the FMUs that carry the TV800 model.
  */
 #include "model_checks.h"
+#include "elastic_joint.h"
 #include "linalg.h"
 
 /** Degrees per radian. */
@@ -24,6 +25,17 @@ fmi2Status mc_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const dou
                      "consistent",
                      where, q[0] * DEG, q[1] * DEG, q[2] * DEG, q[3] * DEG, q[4] * DEG, q[5] * DEG,
                      la_sym_min_eig(M, RM_NJ));
+}
+
+fmi2Status mc_substep_failed(const FMUInstance *inst, int code, const double pi[RM_NPI], const double q[RM_NJ],
+                             const char *where, double t)
+{
+    if (code == EJ_ERR_NONFINITE)
+        return fmu_error(inst,
+                         "%s: t = %.6f s: the integration diverged: an RK4 stage of the sub-step is not finite (an "
+                         "overflow: the input or the step is too large for the model)",
+                         where, t);
+    return mc_not_pd(inst, pi, q, where);
 }
 
 fmi2Status mc_check_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)

@@ -16,6 +16,12 @@ extern const double RM_JOINT_LIMITS[RM_NJ][2];
  *  eigenvalue (kg m^2); `where` says which check or call found it. */
 fmi2Status mc_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where);
 
+/** The error of a failed ej_substep (return code `code`) at time t (s): a non-finite RK4 stage
+ *  (an overflow: input or step too large for the model), or M_L not positive definite at the
+ *  link angles q (mc_not_pd). `where` names the model ("fmi2DoStep", "observer"). */
+fmi2Status mc_substep_failed(const FMUInstance *inst, int code, const double pi[RM_NPI], const double q[RM_NJ],
+                             const char *where, double t);
+
 /** fmi2OK if M_L(q) is positive definite, else mc_not_pd(…, where). */
 fmi2Status mc_check_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where);
 

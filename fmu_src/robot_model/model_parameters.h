@@ -17,52 +17,60 @@
 #include "elastic_joint.h"
 #include "fmu_framework.h"
 
-/** Variable-table rows of the model parameters (fixed parameters; WHAT prefixes descriptions). */
+/** Bound on the magnitude of every base parameter (kg m^2 or kg m; the TV800's are below 6). */
+#define TV800_PI_MAX 100.0
+
+/**
+ * Variable-table rows of the model parameters (fixed parameters; WHAT prefixes descriptions).
+ * min/max are realistic limits for an industrial robot of the TV800's class, wide around the
+ * paper's values and finite, so extremes such as 5e-324 or 1e308 are refused by fmi2SetReal
+ * (and on a restored state) with a message naming the variable, the value and the range.
+ */
 #define TV800_MODEL_PARAMETERS(S, A, WHAT) \
-    S(Real, ZZR1, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZR1 of link 1 (link side, motor inertia excluded)") \
-    S(Real, XXR2, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter XXR2") \
-    S(Real, ZZR2, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZR2 (link side)") \
-    S(Real, MX2, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MX2") \
-    S(Real, MYR2, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MYR2") \
-    S(Real, XXR3, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter XXR3") \
-    S(Real, ZZR3, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZR3") \
-    S(Real, MXR3, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MXR3") \
-    S(Real, MYR3, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MYR3") \
-    S(Real, XXR4, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter XXR4") \
-    S(Real, ZZR4, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZR4") \
-    S(Real, MX4, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MX4") \
-    S(Real, MYR4, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MYR4") \
-    S(Real, XXR5, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter XXR5") \
-    S(Real, ZZR5, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZR5") \
-    S(Real, MX5, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MX5") \
-    S(Real, MYR5, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MYR5") \
-    S(Real, XXR6, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter XXR6") \
-    S(Real, ZZ6, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base parameter ZZ6") \
-    S(Real, MX6, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MX6") \
-    S(Real, MY6, parameter, fixed, exact, "kg.m", -FMU_INF, FMU_INF, WHAT "base parameter MY6") \
-    S(Real, XYR2, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XYR2 (0 in the paper)") \
-    S(Real, XZR2, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XZR2") \
-    S(Real, YZR2, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia YZR2") \
-    S(Real, XYR3, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XYR3") \
-    S(Real, XZR3, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XZR3") \
-    S(Real, YZR3, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia YZR3") \
-    S(Real, XYR4, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XYR4") \
-    S(Real, XZR4, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XZR4") \
-    S(Real, YZR4, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia YZR4") \
-    S(Real, XYR5, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XYR5") \
-    S(Real, XZR5, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XZR5") \
-    S(Real, YZR5, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia YZR5") \
-    S(Real, XY6, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XY6") \
-    S(Real, XZ6, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia XZ6") \
-    S(Real, YZ6, parameter, fixed, exact, "kg.m2", -FMU_INF, FMU_INF, WHAT "base product of inertia YZ6") \
-    A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 0, FMU_INF, WHAT "motor inertia m_M (> 0)") \
-    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 0, FMU_INF, WHAT "gear stiffness k_G (> 0)") \
-    A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, WHAT "motor viscous friction d_M") \
-    A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, WHAT "link viscous friction d_L") \
-    A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, FMU_INF, WHAT "gear damping d_G") \
-    A(Real, f_M, 6, parameter, fixed, exact, "N.m", 0, FMU_INF, WHAT "motor Coulomb friction f_M") \
-    A(Real, n_G, 6, parameter, fixed, exact, "", 0, 1, WHAT "gear ratio n_G = link angle / motor angle (0 < n_G <= 1)") \
-    A(Real, e, 6, parameter, fixed, exact, "N.m/V", 0, FMU_INF, WHAT "torque/input coefficient e (> 0)")
+    S(Real, ZZR1, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZR1 of link 1 (link side, motor inertia excluded)") \
+    S(Real, XXR2, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter XXR2") \
+    S(Real, ZZR2, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZR2 (link side)") \
+    S(Real, MX2, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MX2") \
+    S(Real, MYR2, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MYR2") \
+    S(Real, XXR3, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter XXR3") \
+    S(Real, ZZR3, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZR3") \
+    S(Real, MXR3, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MXR3") \
+    S(Real, MYR3, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MYR3") \
+    S(Real, XXR4, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter XXR4") \
+    S(Real, ZZR4, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZR4") \
+    S(Real, MX4, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MX4") \
+    S(Real, MYR4, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MYR4") \
+    S(Real, XXR5, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter XXR5") \
+    S(Real, ZZR5, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZR5") \
+    S(Real, MX5, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MX5") \
+    S(Real, MYR5, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MYR5") \
+    S(Real, XXR6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter XXR6") \
+    S(Real, ZZ6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter ZZ6") \
+    S(Real, MX6, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MX6") \
+    S(Real, MY6, parameter, fixed, exact, "kg.m", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base parameter MY6") \
+    S(Real, XYR2, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XYR2 (0 in the paper)") \
+    S(Real, XZR2, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZR2") \
+    S(Real, YZR2, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZR2") \
+    S(Real, XYR3, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XYR3") \
+    S(Real, XZR3, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZR3") \
+    S(Real, YZR3, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZR3") \
+    S(Real, XYR4, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XYR4") \
+    S(Real, XZR4, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZR4") \
+    S(Real, YZR4, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZR4") \
+    S(Real, XYR5, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XYR5") \
+    S(Real, XZR5, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZR5") \
+    S(Real, YZR5, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZR5") \
+    S(Real, XY6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XY6") \
+    S(Real, XZ6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZ6") \
+    S(Real, YZ6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZ6") \
+    A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 1e-7, 0.1, WHAT "motor inertia m_M") \
+    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 1, 1e7, WHAT "gear stiffness k_G") \
+    A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, 10, WHAT "motor viscous friction d_M") \
+    A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, 1e4, WHAT "link viscous friction d_L") \
+    A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, 1e4, WHAT "gear damping d_G") \
+    A(Real, f_M, 6, parameter, fixed, exact, "N.m", 0, 100, WHAT "motor Coulomb friction f_M") \
+    A(Real, n_G, 6, parameter, fixed, exact, "", 1e-4, 1, WHAT "gear ratio n_G = link angle / motor angle") \
+    A(Real, e, 6, parameter, fixed, exact, "N.m/V", 1e-3, 100, WHAT "torque/input coefficient e")
 
 /** The joint-parameter variables of a model, by pointer: each an array of 6. */
 typedef struct TV800JointVars {
