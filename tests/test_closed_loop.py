@@ -64,7 +64,7 @@ def test_errors_name_component_and_call(tmp_path) -> None:
     with pytest.raises(MasterError, match="ElasticJointRobot: no variable named 'nope'"):
         default_system().run(0.01, {"ElasticJointRobot": {"nope": 1.0}})
     with pytest.raises(MasterError,
-                       match=r"MotionController: fmi2GetReal at t = 0.000000 s failed: t_IV\[1\] = 0"):
+                       match=r"MotionController: fmi2SetReal\(t_IV\) failed: t_IV\[1\] = 0 refused"):
         default_system().run(0.01, {"MotionController": {"t_IV": [0.0] * 6}})
     with pytest.raises(MasterError, match="output 'Plant.u'"):
         default_system().run(0.01, {}, ["Plant.u"])

@@ -496,14 +496,14 @@ def _paper_set(which: str) -> dict[str, object]:
 
 
 @pytest.mark.parametrize("name,value,message", [
-    ("Ts", 0.0, r"Ts = 0: the control interval must be > 0 s"),
+    ("Ts", 0.0, r"Ts = 0 refused: outside its legal range \[1e-06, 1\] s"),
     ("Ts", -1e-4, r"Ts = -0.0001 refused: outside its legal range"),
-    ("t_IV[2]", 0.0, r"t_IV\[2\] = 0: the integral time constant must be > 0 s"),
-    ("k_PV[1]", -0.1, r"k_PV\[1\] = -0.10*1? refused: outside its legal range \[0, inf\]"),
-    ("n_G[3]", 0.0, r"n_G\[3\] = 0: gear ratio must be in \(0, 1\]"),
-    ("e[4]", 0.0, r"e\[4\] = 0: torque coefficient must be > 0"),
-    ("m_M[6]", 0.0, r"m_M\[6\] = 0: motor inertia must be > 0"),
-    ("k_G[5]", 0.0, r"k_G\[5\] = 0: gear stiffness must be > 0"),
+    ("t_IV[2]", 0.0, r"t_IV\[2\] = 0 refused: outside its legal range \[1e-05, 1000\] s"),
+    ("k_PV[1]", -0.1, r"k_PV\[1\] = -0.10*1? refused: outside its legal range \[0, 10000\]"),
+    ("n_G[3]", 0.0, r"n_G\[3\] = 0 refused: outside its legal range \[0.0001, 1\]"),
+    ("e[4]", 0.0, r"e\[4\] = 0 refused: outside its legal range \[0.001, 100\]"),
+    ("m_M[6]", 0.0, r"m_M\[6\] = 0 refused: outside its legal range \[1e-07, 0.1\]"),
+    ("k_G[5]", 0.0, r"k_G\[5\] = 0 refused: outside its legal range \[1, 1e\+07\]"),
     ("u_max[2]", 0.0, r"u_max\[2\] = 0: the saturation must be > 0 V"),
 ])
 def test_non_physical_parameters_refused(ctrl_path, name: str, value: float, message: str) -> None:

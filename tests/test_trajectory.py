@@ -280,7 +280,7 @@ def test_cp_derivatives_consistent(cp) -> None:
         ({"ik_back": True},
          r"corner P1 = .*: joint 2 reaches -115\.4 deg, outside its limits \[-100, 150\] deg"),
         ({"v_path": 2.0}, r"v_path \* T_acc = 0\.3 m exceeds square_side"),
-        ({"square_side": 0.0}, r"square_side = 0 m must be > 0"),
+        ({"square_side": 0.0}, r"square_side = 0 refused: outside its legal range \[0.0001, 10\] m"),
     ],
 )
 def test_cp_bad_square_refused(start: dict, message: str) -> None:
@@ -352,7 +352,7 @@ def test_time_from_communication_point_and_start_time() -> None:
 @pytest.mark.parametrize(
     "start, message",
     [
-        ({"T_move": 0.0}, r"T_move = 0 s must be > 0"),
+        ({"T_move": 0.0}, r"T_move = 0 refused: outside its legal range \[0.001, 10000\] s"),
         ({"ptp_order": 8}, r"ptp_order = 8: must be 7 or 9"),
         ({"q_B[2]": math.radians(160.0)},
          r"q_B: joint 2 reaches 160 deg, outside its limits \[-100, 150\] deg"),
