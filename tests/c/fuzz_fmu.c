@@ -16,7 +16,7 @@
  *   - every fmi2Error from an instance must come with a logged error message;
  *   - every Real returned with fmi2OK/fmi2Warning must be finite;
  *   - a restored state is exactly one legal FMI state;
- *   - no sequence may take longer than TIMEOUT seconds (a hang; the process exits with code 3).
+ *   - no sequence may take more than TIMEOUT seconds of CPU time (a hang: exit code 3).
  * Crashes and sanitizer reports end the process (non-zero exit, ASan/UBSan message on stderr).
  *
  * usage: fuzz_fmu SEED NSEQUENCES NMUTATIONS [TIMEOUT_S]
@@ -26,6 +26,7 @@
 #include <float.h>
 #include <limits.h>
 #include <signal.h>
+#include <sys/time.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -34,8 +35,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "fmu_framework.h"
-#include "guid.h"
+#include "fuzz_common.h"
 
 /* ---------------------------------------------------------------- random numbers */
 
@@ -69,36 +69,12 @@ typedef struct Stats {
     long violations;   /**< broken expectations (the campaign fails if > 0) */
 } Stats;
 
-/** What the logger saw of one instance. */
-typedef struct Env {
-    long n_errors; /**< messages with status fmi2Error so far */
-    int verbose;   /**< print the messages */
-} Env;
-
 /** Campaign counters (harness state only). */
 static Stats stats;
 /** Where the current sequence started, for the hang message. */
 static volatile sig_atomic_t current_seq = -1;
 /** Which campaign is running (0 sequences, 1 mutations), for the hang message. */
 static volatile sig_atomic_t current_kind = 0;
-
-/** The logger: counts error messages; prints them if verbose. */
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String cat, fmi2String msg, ...)
-{
-    Env *e = (Env *)env;
-    if (status == fmi2Error && e) e->n_errors++;
-    if (e && e->verbose) {
-        va_list ap;
-        fprintf(stderr, "[%s|%s] ", name, cat);
-        va_start(ap, msg);
-        vfprintf(stderr, msg, ap);
-        va_end(ap);
-        fputc('\n', stderr);
-    }
-}
-
-/** Memory callbacks. */
-static void *alloc(size_t n, size_t size) { return calloc(n, size); }
 
 /** Records a violation with its context. */
 static void violation(const char *fmt, ...)
@@ -113,7 +89,17 @@ static void violation(const char *fmt, ...)
     fputc('\n', stderr);
 }
 
-/** SIGALRM: a sequence took longer than the timeout. */
+/** Arms the hang detector: SIGVTALRM after `seconds` of CPU time (0: disarm). CPU time, not wall
+ *  time: on a shared machine a wall-clock limit would measure the other jobs. */
+static void watchdog(unsigned seconds)
+{
+    struct itimerval it;
+    memset(&it, 0, sizeof it);
+    it.it_value.tv_sec = (time_t)seconds;
+    setitimer(ITIMER_VIRTUAL, &it, NULL);
+}
+
+/** SIGVTALRM: a sequence took longer than the timeout. */
 static void on_alarm(int sig)
 {
     static const char msg[] = "HANG: a sequence exceeded the time limit\n";
@@ -269,26 +255,6 @@ static void get_all(Shadow *sh, double *buf)
 /** Up to this many FMU states held by a sequence. */
 #define NSTATES 4
 
-/* Header of a state as fmi2_cs.c lays it out (SavedState): magic, size, phase at byte 8, start
- * time at 16, time at 24; the serialized bytes are the same. */
-#define PHASE_OFFSET 8
-#define T0_OFFSET 16
-#define TIME_OFFSET 24
-
-/** Does a phase word name exactly one legal FMI state? */
-static int one_legal_phase(uint32_t p)
-{
-    return p == FMU_INSTANTIATED || p == FMU_INIT_MODE || p == FMU_STEP_COMPLETE || p == FMU_TERMINATED || p == FMU_ERROR;
-}
-
-/** The phase word of a state (in memory or serialized). */
-static uint32_t phase_of(const void *state)
-{
-    uint32_t p;
-    memcpy(&p, (const char *)state + PHASE_OFFSET, sizeof p);
-    return p;
-}
-
 /** After a restore was accepted: the shadow takes the state's FMI state and clock; a phase that
  *  is not exactly one legal state is a state-machine bypass. */
 static void restored(Shadow *sh, const void *state)
@@ -331,6 +297,15 @@ static void random_call(Shadow *sh, fmi2FMUstate st[NSTATES], double *buf)
             sh->phase = FMU_INIT_MODE;
         if (rndn(2) && CALL(sh, "fmi2ExitInitializationMode", FMU_INIT_MODE, fmi2ExitInitializationMode(sh->c)) != fmi2Error)
             sh->phase = FMU_STEP_COMPLETE;
+        return;
+    }
+    if (sh->phase == FMU_STEP_COMPLETE && rndn(3) == 0) { /* go deeper: a legal step, then read everything */
+        const double h = MODEL_INFO.default_step * (1 + rndn(4));
+        if (CALL(sh, "fmi2DoStep", FMU_STEP_COMPLETE, fmi2DoStep(sh->c, sh->time, h, fmi2False)) != fmi2Error) {
+            stats.steps_ok++;
+            sh->time += h;
+        }
+        get_all(sh, buf);
         return;
     }
     if (op < 8) { /* setup experiment */
@@ -441,18 +416,6 @@ static void random_call(Shadow *sh, fmi2FMUstate st[NSTATES], double *buf)
 
 /* ---------------------------------------------------------------- campaigns */
 
-/** The callbacks of an instance whose logger record is env. */
-static fmi2CallbackFunctions callbacks(Env *env)
-{
-    fmi2CallbackFunctions cb;
-    cb.logger = logger;
-    cb.allocateMemory = alloc;
-    cb.freeMemory = free;
-    cb.stepFinished = NULL;
-    cb.componentEnvironment = env;
-    return cb;
-}
-
 /** Instantiates sh (logging on or off at random). Returns 0 on failure (a violation). */
 static int start(Shadow *sh, fmi2CallbackFunctions *cb)
 {
@@ -478,7 +441,7 @@ static void sequences(long n, unsigned timeout)
         fmi2FMUstate st[NSTATES] = {NULL, NULL, NULL, NULL};
         int k, len = 4 + (int)rndn(40);
         current_seq = q;
-        alarm(timeout);
+        watchdog(timeout);
         if (!start(&sh, &cb)) continue;
         if (rndn(2)) { /* half of the sequences start from an initialised instance */
             long errs;
@@ -496,59 +459,8 @@ static void sequences(long n, unsigned timeout)
             if (st[k]) fmi2FreeFMUstate(sh.c, &st[k]);
         fmi2FreeInstance(sh.c);
     }
-    alarm(0);
+    watchdog(0);
     free(buf);
-}
-
-/** Kinds of base state for the mutations: the FMI state each was taken in. */
-#define NBASE 5
-
-/** Serialized base states (one per FMI state), made once. */
-typedef struct Base {
-    fmi2Byte *bytes[NBASE]; /**< serialized states */
-    size_t size;            /**< bytes of each */
-} Base;
-
-/** Serializes the current state of c into a fresh buffer. */
-static fmi2Byte *snapshot(fmi2Component c, size_t *size)
-{
-    fmi2FMUstate s = NULL;
-    fmi2Byte *b;
-    if (fmi2GetFMUstate(c, &s) != fmi2OK || fmi2SerializedFMUstateSize(c, s, size) != fmi2OK) return NULL;
-    b = (fmi2Byte *)malloc(*size);
-    if (fmi2SerializeFMUstate(c, s, b, *size) != fmi2OK) {
-        free(b);
-        b = NULL;
-    }
-    fmi2FreeFMUstate(c, &s);
-    return b;
-}
-
-/** Makes the base states: Instantiated, InitializationMode, StepComplete (after 40 steps), Terminated, Error. */
-static int make_bases(Base *base)
-{
-    Env env = {0, 0};
-    fmi2CallbackFunctions cb = callbacks(&env);
-    fmi2Component c = fmi2Instantiate("base", fmi2CoSimulation, MODEL_GUID, "", &cb, fmi2False, fmi2False);
-    fmi2ValueReference bad = MODEL_INFO.nvr;
-    double x = 0.0;
-    int k;
-    if (!c) return 0;
-    base->bytes[0] = snapshot(c, &base->size);
-    fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
-    fmi2EnterInitializationMode(c);
-    base->bytes[1] = snapshot(c, &base->size);
-    fmi2ExitInitializationMode(c);
-    for (k = 0; k < 40; k++) fmi2DoStep(c, k * MODEL_INFO.default_step, MODEL_INFO.default_step, fmi2True);
-    base->bytes[2] = snapshot(c, &base->size);
-    fmi2Terminate(c);
-    base->bytes[3] = snapshot(c, &base->size);
-    fmi2SetReal(c, &bad, 1, &x); /* error state */
-    base->bytes[4] = snapshot(c, &base->size);
-    fmi2FreeInstance(c);
-    for (k = 0; k < NBASE; k++)
-        if (!base->bytes[k]) return 0;
-    return 1;
 }
 
 /** Writes n bytes of v at byte offset off of b (of size bytes), clipped. */
@@ -618,7 +530,7 @@ static void mutations(long n, unsigned timeout)
         int ok, j;
         const unsigned which = rndn(3) ? 2u : rndn(NBASE);
         current_seq = q;
-        alarm(timeout);
+        watchdog(timeout);
         memcpy(b, base.bytes[which], base.size);
         mutate(b, base.size);
         if (!start(&sh, &cb)) continue;
@@ -674,7 +586,7 @@ static void mutations(long n, unsigned timeout)
             if (s[j]) fmi2FreeFMUstate(sh.c, &s[j]);
         fmi2FreeInstance(sh.c);
     }
-    alarm(0);
+    watchdog(0);
     free(b);
     for (q = 0; q < NBASE; q++) free(base.bytes[q]);
     free(buf);
@@ -697,7 +609,7 @@ int main(int argc, char **argv)
                nmut = argc > 3 ? atol(argv[3]) : 1000;
     const unsigned timeout = argc > 4 ? (unsigned)atoi(argv[4]) : 2u;
     struct timespec t0, t1;
-    signal(SIGALRM, on_alarm);
+    signal(SIGVTALRM, on_alarm);
     rng_state ^= (uint64_t)seed * 0x9e3779b97f4a7c15ull;
     if (!rng_state) rng_state = 1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
