@@ -6,6 +6,7 @@
 #   make ssp        pack ssp/PTP.ssp, ssp/CP.ssp (FMUs inside), checked against the SSP 1.0 schema
 #   make generate   regenerate the robot model C code and the nominal parameter header
 #   make lint       ruff                      make clean   remove build products
+#   make fuzz       the long fuzz campaign under ASan/UBSan and libFuzzer (issue 11; needs clang)
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -38,7 +39,7 @@ ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamic
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h)
 INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model
 
-.PHONY: all setup fmus ssp test test-fast bench generate lint clean main
+.PHONY: all setup fmus ssp test test-fast bench generate lint clean main fuzz
 all: main
 
 setup: $(STAMP)
@@ -84,6 +85,36 @@ fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so $(if $(WIN64_FOUND),build
 	$(PY) -m ejcosim.fmu_pack build/$(1)/fmu $$@
 endef
 $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
+
+# Fuzzing (issue 11): tests/c/fuzz_fmu.c (seeded call sequences and state mutations) under gcc
+# ASan/UBSan, and tests/c/fuzz_deserialize.c under clang libFuzzer, each linked with one FMU's
+# sources. The test suite runs a bounded campaign (tests/test_fuzz.py); `make fuzz` the long one.
+FUZZ_SEED ?= 2011
+FUZZ_SEQUENCES ?= 100000
+FUZZ_MUTATIONS ?= 20000
+FUZZ_SECONDS ?= 300
+FUZZ_CC ?= gcc
+CLANG ?= $(shell command -v clang-14 || command -v clang)
+FUZZ_FLAGS := -std=c99 -g -O2 $(WARN) -fno-sanitize-recover=all -Itests/c
+define FUZZ_RULES
+build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS)
+	@mkdir -p $$(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=address,undefined $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
+	  tests/c/fuzz_fmu.c $$($(1)_ALLSRC) -lm
+
+build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS)
+	@mkdir -p $$(@D)
+	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
+	$$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer,address,undefined $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
+	  tests/c/fuzz_deserialize.c $$($(1)_ALLSRC) -lm
+endef
+$(foreach m,$(MODELS),$(eval $(call FUZZ_RULES,$(m))))
+
+fuzz: $(MODELS:%=build/fuzz/fuzz_%) $(MODELS:%=build/fuzz/libfuzz_%)
+	@set -e; for m in $(MODELS); do build/fuzz/fuzz_$$m $(FUZZ_SEED) $(FUZZ_SEQUENCES) $(FUZZ_MUTATIONS) 2; done
+	@set -e; for m in $(MODELS); do mkdir -p build/fuzz/corpus_$$m; \
+	  build/fuzz/libfuzz_$$m -seed=$(FUZZ_SEED) -max_total_time=$(FUZZ_SECONDS) -timeout=2 -len_control=0 \
+	    -max_len=512 -print_final_stats=1 build/fuzz/corpus_$$m 2>&1 | grep -E "^(Done|stat::number_of_executed_units|==)"; done
 
 main: fmus
 	$(PY) -m ejcosim plant-report --out out

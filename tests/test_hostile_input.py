@@ -33,8 +33,8 @@ def _isolated(scenario: str, *args: object, timeout: float = 30.0) -> str:
             "print('RESULT ' + json.dumps(getattr(t, sys.argv[2])(*json.loads(sys.argv[3]))))")
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
     try:
-        r = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), scenario, json.dumps(args)],
-                           capture_output=True, text=True, timeout=timeout, env=env)
+        r = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), scenario,
+                            json.dumps(args)], capture_output=True, text=True, timeout=timeout, env=env)
     except subprocess.TimeoutExpired:
         return "HANG"
     for line in r.stdout.splitlines():
@@ -133,7 +133,8 @@ def test_2_fixed_parameter_cannot_be_set_after_a_forged_restore() -> None:
     ("MotionController", "Ts", TS, np.nextafter(TS, 1.0), struct.pack("<d", 5e-324)),
     ("MotionController", "Ts", TS, np.nextafter(TS, 1.0), struct.pack("<d", TS / 1e6)),
 ])
-def test_3_loop_counts_in_a_restored_state_refused(model: str, name: str, a: float, b: float, bad: bytes) -> None:
+def test_3_loop_counts_in_a_restored_state_refused(model: str, name: str, a: float, b: float,
+                                                   bad: bytes) -> None:
     off = _offset(model, name, a, b)
     out = _isolated("_restore_and_use", model, _crafted(model, {off: bad}), 2, TS)
     assert out.startswith("REFUSED") and name in out, out
@@ -255,8 +256,12 @@ def _library(model: str, tmp: Path) -> tuple[ctypes.CDLL, str]:
 
 
 def test_7_instantiate_without_allocator_logs(model: str, tmp_path: Path) -> None:
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
 
     lib, guid = _library(model, tmp_path)
     seen: list[str] = []

@@ -1,0 +1,60 @@
+"""The bounded, seeded fuzz campaign of every FMU (issue 11): random FMI call sequences with hostile
+values and mutated serialized states (tests/c/fuzz_fmu.c under ASan/UBSan), and the libFuzzer
+target on deserialisation (tests/c/fuzz_deserialize.c). `make fuzz` runs the long campaign."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+
+from conftest import BUILD, ROOT, fmu_path, require_tool
+
+#: The suite's campaign: call sequences and state mutations per FMU, the seed, CPU seconds per sequence.
+SEQUENCES, MUTATIONS, SEED, HANG_S = 10_000, 10_000, 1, 2
+#: libFuzzer executions per FMU in the suite.
+LIBFUZZER_RUNS = 3000
+
+SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error", "ERROR: LeakSanitizer", "HANG")
+
+
+def _make(target: str) -> None:
+    """Builds a fuzz binary with the Makefile's rule (one definition of the flags)."""
+    r = subprocess.run(["make", "-s", target], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+def test_fuzz_campaign(model: str) -> None:
+    """>= 10 000 sequences and 10 000 state mutations: no crash, sanitizer report, hang (2 s of CPU
+    per sequence), state-machine bypass, silent error or non-finite value returned with fmi2OK."""
+    require_tool("gcc", "apt-get install gcc")
+    fmu_path(model)
+    _make(f"build/fuzz/fuzz_{model}")
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
+    r = subprocess.run([str(BUILD / "fuzz" / f"fuzz_{model}"), str(SEED), str(SEQUENCES), str(MUTATIONS),
+                        str(HANG_S)], capture_output=True, text=True, env=env, timeout=1800)
+    print("\n" + r.stdout.strip())
+    assert r.returncode == 0, r.stderr[-4000:]
+    assert not any(s in r.stderr for s in SANITIZER_REPORTS), r.stderr[-4000:]
+    m = re.search(r"sequences=(\d+) mutations=(\d+) calls=(\d+) .* restored=(\d+) refused=(\d+) "
+                  r"violations=(\d+)", r.stdout)
+    assert m, r.stdout
+    seq, mut, calls, restored, refused, violations = map(int, m.groups())
+    assert (seq, mut, violations) == (SEQUENCES, MUTATIONS, 0)
+    assert restored + refused == MUTATIONS and restored > 0 and refused > 0  # both paths exercised
+    assert calls > 20 * SEQUENCES
+
+
+def test_libfuzzer_deserialize(model: str) -> None:
+    """The libFuzzer target on fmi2DeSerializeFMUstate/fmi2SetFMUstate: a bounded, seeded run."""
+    if not (shutil.which("clang-14") or shutil.which("clang")):
+        require_tool("clang-14", "apt-get install clang-14 libclang-rt-14-dev")
+    fmu_path(model)
+    _make(f"build/fuzz/libfuzz_{model}")
+    r = subprocess.run([str(BUILD / "fuzz" / f"libfuzz_{model}"), f"-seed={SEED}", f"-runs={LIBFUZZER_RUNS}",
+                        "-timeout=2", "-len_control=0", "-max_len=512"],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-4000:]
+    assert f"Done {LIBFUZZER_RUNS} runs" in r.stderr
+    assert "FINDING" not in r.stderr and not any(s in r.stderr for s in SANITIZER_REPORTS)
