@@ -216,8 +216,10 @@ static void documentation(Text *t, const ModelInfo *mi, const void *defaults, co
            "<style>body{font-family:sans-serif;max-width:70em}td,th{padding:2px 8px;text-align:left}"
            "tr:nth-child(even){background:#f2f2f2}</style></head><body>\n<h1>%s</h1>\n<p>", mi->identifier, mi->identifier);
     put_escaped(t, mi->description);
-    put(t, "</p>\n<p>FMI 2.0 co-simulation, GUID <code>%s</code>. Default experiment: 0 … %g s, step %g s.</p>\n",
-        guid, mi->default_stop_time, mi->default_step);
+    put(t, "</p>\n<p>FMI 2.0 co-simulation, GUID <code>%s</code>. Default experiment: 0 … %g s, step %g s. "
+           "Largest step per fmi2DoStep: %g s. Every parameter and input is refused outside its range "
+           "(table below), by fmi2SetXXX and in a restored FMU state.</p>\n",
+        guid, mi->default_stop_time, mi->default_step, mi->max_step);
     put(t, "<h2>Variables</h2>\n<table>\n<tr><th>name</th><th>causality</th><th>type</th><th>unit</th>"
            "<th>start</th><th>range</th><th>description</th></tr>\n");
     for (i = 0; i < mi->nvars; i++) {
