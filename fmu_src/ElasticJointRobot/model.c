@@ -44,6 +44,7 @@ FMU_VARIABLE_TABLE(ELASTIC_JOINT_ROBOT_VARIABLES, VARIABLES);
 typedef struct ModelState {
     EJParams p; /**< model parameters, gathered from the variables at initialisation */
     EJState st; /**< continuous state and friction modes */
+    FMUGrid grid; /**< communication grid t0 + n h: a step integrates whole grid steps (fmu_grid_step) */
 } ModelState;
 
 /** The model memory: variables at offset 0 (as the framework requires), then the state. */
@@ -131,7 +132,7 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 {
     Model *m = (Model *)mem;
     int i;
-    (void)t0;
+    fmu_grid_init(&m->s.grid, t0, 0.0); /* the grid step is the master's first communication step */
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
     gather_parameters(m);
     memset(&m->s.st, 0, sizeof m->s.st);
@@ -165,20 +166,29 @@ static fmi2Status check_state(FMUInstance *inst, const Model *m, double t)
     return fmi2OK;
 }
 
-/** fmi2DoStep: integrates [t, t + h] with n_substeps sub-steps, inputs held constant. */
+/**
+ * fmi2DoStep: integrates [t, t + h] with n_substeps sub-steps, inputs held constant. t and h are
+ * snapped to the communication grid: the step integrated is k grid steps, computed from the grid,
+ * so the ns clock's steps t_{k+1} - t_k (which differ from h in the last bits) integrate the same.
+ */
 static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h)
 {
     Model *m = (Model *)mem;
     const int n = m->v.n_substeps;
-    const double dt = h / n;
+    double dt, t_start;
+    long long steps;
     EJInput in;
     int k;
+    if (fmu_grid_step(inst, &m->s.grid, t, h, "the communication grid step", &steps) != fmi2OK) return fmi2Error;
+    dt = fmu_grid_span(&m->s.grid, steps) / n;
+    t_start = fmu_grid_time(&m->s.grid, m->s.grid.n);
     gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
-        double tk = t + k * dt;
+        double tk = t_start + k * dt;
         if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return mc_not_pd(inst, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep");
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
+    m->s.grid.n += steps;
     return fmi2OK;
 }
 

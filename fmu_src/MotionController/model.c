@@ -18,12 +18,15 @@
  *
  * Timing: the command computed from the inputs sampled at t is the output held over [t, t+Ts).
  * fmi2DoStep(t, h) with h = k Ts runs k samples with the inputs held; afterwards the outputs are
- * those of the last sample. fmi2ExitInitializationMode publishes a preview of the sample at t0
- * (computed on a copy of the state, which it leaves untouched), so the master can read u before
- * the first step; fmi2DoStep(t0, Ts) with the same inputs then reproduces it exactly.
+ * those of the last sample. The samples lie on the grid t0 + n Ts, to which each communication
+ * point is snapped (fmu_grid_step), so the master's way of counting time does not matter. Before
+ * the first sample the outputs are a preview of it (computed on a copy of the state, which is
+ * left untouched), so the master can read u before the first step; fmi2DoStep(t0, Ts) with the
+ * same inputs then reproduces it exactly.
  *
  * Steady start (SPEC 4.5): the initial state is taken from the inputs at initialisation
- * (theta_M, q_ref). The observer starts at rest in the sagged static equilibrium of its own model
+ * (theta_M, q_ref); if theta_M has changed when the first sample is computed (a master that does
+ * not propagate initial values in initialization mode), it is taken again from the current inputs. The observer starts at rest in the sagged static equilibrium of its own model
  * with its gear input side at n_G theta_M; the velocity integrator starts so that the first
  * command equals the torque that holds the controller model's sagged links, n_G K_G (n_G th_M -
  * th_L) / e, exactly (the part the feedforward's gravity term does not already supply); the
@@ -56,8 +59,6 @@ FMU_VARIABLE_TABLE(MOTION_CONTROLLER_VARIABLES, VARIABLES);
 #define J5 4
 /** Pi. */
 #define PI 3.14159265358979323846
-/** Largest deviation of h / Ts from a whole number accepted as "a whole multiple" (samples). */
-#define STEP_TOL 1e-6
 
 /** Internal state of the controller (after the variables in model memory; plain data, no pointers). */
 typedef struct CtrlState {
@@ -74,6 +75,7 @@ typedef struct CtrlState {
     double lpf_obs5;          /**< joint-5 filter of the observer's PI correction, previous output (V) */
     double lpf_a;             /**< discrete filter pole a = exp(-2 pi lpf5_fc Ts) (1; 0: no filter) */
     long long n_samples;      /**< samples computed since initialisation */
+    FMUGrid grid;             /**< sampling grid t0 + n Ts: the communication points snapped to it (fmu_grid_step) */
 } CtrlState;
 
 /** The model memory: variables at offset 0 (as the framework requires), then the state. */
@@ -388,53 +390,74 @@ static fmi2Status steady_start(FMUInstance *inst, Model *m)
 
 /**
  * fmi2ExitInitializationMode (and gets in initialization mode): checks the parameters, sets the
- * steady-start state from the current inputs, publishes the preview of the sample at t0.
+ * steady-start state from the current inputs and the sampling grid t0 + n Ts. The framework calls
+ * model_update_outputs right after it, which publishes the preview of the sample at t0.
  */
 static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 {
     Model *m = (Model *)mem;
-    CtrlState preview;
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
     gather_parameters(m);
     if (m->v.check_workspace && mc_check_workspace(inst, m->s.pm.pi) != fmi2OK) return fmi2Error;
-    if (steady_start(inst, m) != fmi2OK) return fmi2Error;
-    preview = m->s; /* the sample at t0 on a copy: the first fmi2DoStep computes it for real */
-    return sample(inst, m, &preview, t0);
+    fmu_grid_init(&m->s.grid, t0, m->v.Ts);
+    return steady_start(inst, m);
+}
+
+/**
+ * Steady start without initial-value propagation: before the first sample, if the measured
+ * theta_M differs from the value the steady start was computed from at initialisation (a master
+ * that did not set the inputs in initialization mode, e.g. one that sets them only before the first
+ * fmi2DoStep), the steady start is computed again from the current inputs (theta_M, q_ref). The
+ * first command is then the hold command of the measured posture, not the command that would
+ * pull the motors to the start values (hundreds of volts).
+ */
+static fmi2Status restart_from_inputs(FMUInstance *inst, Model *m)
+{
+    int i;
+    if (m->s.n_samples != 0) return fmi2OK;
+    for (i = 0; i < NJ; i++)
+        if (m->v.theta_M[i] != m->s.theta_M_init[i]) break;
+    if (i == NJ) return fmi2OK;
+    fmu_log(inst, FMU_LOG_EVENTS,
+            "theta_M[%d] before the first sample (%.17g rad) differs from its value at initialisation (%.17g rad): "
+            "the inputs were not set in initialization mode; steady start recomputed from the current inputs",
+            i + 1, m->v.theta_M[i], m->s.theta_M_init[i]);
+    return steady_start(inst, m);
 }
 
 /* ---------------------------------------------------------------- stepping and outputs */
 
-/** fmi2DoStep: h must be k Ts (k >= 1); runs k samples with the inputs held. */
+/**
+ * fmi2DoStep: h must be k Ts (k >= 1); runs k samples with the inputs held. The communication
+ * point is snapped to the sampling grid t0 + n Ts (fmu_grid_step); the sample times are those of
+ * the grid, whatever clock the master uses.
+ */
 static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h)
 {
     Model *m = (Model *)mem;
-    const double r = h / m->v.Ts, k = floor(r + 0.5);
-    double j;
-    int i;
-    if (!(k >= 1) || fabs(r - k) > STEP_TOL)
-        return fmu_error(inst, "fmi2DoStep: the communication step h = %.17g s is not a whole multiple of the control "
-                               "interval Ts = %.17g s (h / Ts = %.9g)", h, m->v.Ts, r);
-    if (m->s.n_samples == 0)
-        for (i = 0; i < NJ; i++)
-            if (m->v.theta_M[i] != m->s.theta_M_init[i]) {
-                fmu_log(inst, FMU_LOG_WARNING,
-                        "theta_M[%d] at the first step (%.17g rad) differs from its value at initialisation (%.17g "
-                        "rad), from which the steady start was computed: set theta_M before "
-                        "fmi2ExitInitializationMode",
-                        i + 1, m->v.theta_M[i], m->s.theta_M_init[i]);
-                break;
-            }
+    long long k, j;
+    if (fmu_grid_step(inst, &m->s.grid, t, h, "the control interval Ts", &k) != fmi2OK) return fmi2Error;
+    if (restart_from_inputs(inst, m) != fmi2OK) return fmi2Error;
     for (j = 0; j < k; j++)
-        if (sample(inst, m, &m->s, t + j * m->v.Ts) != fmi2OK) return fmi2Error;
+        if (sample(inst, m, &m->s, fmu_grid_time(&m->s.grid, m->s.grid.n + j)) != fmi2OK) return fmi2Error;
+    m->s.grid.n += k;
     return fmi2OK;
 }
 
-/** The outputs are written by each sample (they are held between samples): nothing to compute. */
+/**
+ * The outputs are written by each sample (they are held between samples). Before the first
+ * sample they are a preview of it, computed on a copy of the state from the current inputs (after
+ * a steady restart if they were not set in initialization mode): the master can read u at t0, and
+ * the first fmi2DoStep with the same inputs reproduces it exactly.
+ */
 static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
 {
-    (void)inst;
-    (void)mem;
-    return fmi2OK;
+    Model *m = (Model *)mem;
+    CtrlState preview;
+    if (m->s.n_samples != 0) return fmi2OK;
+    if (restart_from_inputs(inst, m) != fmi2OK) return fmi2Error;
+    preview = m->s;
+    return sample(inst, m, &preview, m->s.grid.t0);
 }
 
 const ModelInfo MODEL_INFO = {

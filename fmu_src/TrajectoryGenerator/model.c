@@ -1,7 +1,8 @@
 /*
  * model.c — TrajectoryGenerator: link-side joint references q_ref and their derivatives up to the
  * 4th for the TV800 (SPEC section 5), as functions of the communication-point time t and the
- * parameters only (no inputs, no integration: tau = t - t0, t = t0 + k h from the master).
+ * parameters only (no inputs, no integration): tau = n h on the FMU's communication grid (fmu_grid_step:
+ * the master's communication point snapped to t0 + n h, so every way of counting time gives the same tau).
  *
  *  mode 1  PTP reciprocal motion (Fig. 8): hold q_A for t_start, then A -> B in T_move, dwell
  *          T_dwell, B -> A, dwell, repeated; all joints synchronised on one rest-to-rest polynomial
@@ -50,8 +51,7 @@ FMU_VARIABLE_TABLE(TRAJECTORY_GENERATOR_VARIABLES, VARIABLES);
 
 /** Internal state (after the variables in model memory; plain data, no pointers). */
 typedef struct ModelState {
-    double t0;            /**< start time of the experiment, fmi2SetupExperiment (s) */
-    double time;          /**< current communication point (s) */
+    FMUGrid grid;         /**< communication grid t0 + n h: the outputs are those of grid point n (fmu_grid_step) */
     TGArmConfig arm;      /**< CP: IK configuration, tool, and the P1 posture as unwrapping reference */
     double corner[4][3];  /**< CP: corners P1..P4 in the floor frame (m) */
     double T_edge;        /**< CP: duration of one edge, T_acc + square_side / v_path (s) */
@@ -499,8 +499,7 @@ static fmi2Status excitation_initialize(FMUInstance *inst, const Model *m)
 static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 {
     Model *m = (Model *)mem;
-    m->s.t0 = t0;
-    m->s.time = t0;
+    fmu_grid_init(&m->s.grid, t0, 0.0); /* the grid step is the master's first communication step */
     switch (m->v.mode) {
     case 1:
         if (!(m->v.T_move > 0)) return fmu_error(inst, "T_move = %g s must be > 0", m->v.T_move);
@@ -529,12 +528,17 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
 
 /* ---------------------------------------------------------------- stepping and outputs */
 
-/** fmi2DoStep: nothing to integrate; the outputs are those of the new communication point t + h. */
+/**
+ * fmi2DoStep: nothing to integrate; the outputs are those of the new communication point t + h,
+ * snapped to the grid: the time is computed from the grid index, never from the master's t, so
+ * segment switching does not depend on how the master counts time.
+ */
 static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h)
 {
     Model *m = (Model *)mem;
-    (void)inst;
-    m->s.time = t + h;
+    long long k;
+    if (fmu_grid_step(inst, &m->s.grid, t, h, "the communication grid step", &k) != fmi2OK) return fmi2Error;
+    m->s.grid.n += k;
     return fmi2OK;
 }
 
@@ -542,7 +546,7 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
 static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
 {
     Model *m = (Model *)mem;
-    const double tau = m->s.time - m->s.t0;
+    const double tau = fmu_grid_span(&m->s.grid, m->s.grid.n); /* time since t0 of grid point n (s) */
     Reference r;
     int i;
     switch (m->v.mode) {
@@ -553,7 +557,8 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
         TGIKInfo info;
         const int st = cp_reference(m, tau, &r, &info);
         if (st != TG_IK_OK)
-            return fmu_error(inst, "t = %.6f s: the CP inverse kinematics failed (status %d)", m->s.time, st);
+            return fmu_error(inst, "t = %.6f s: the CP inverse kinematics failed (status %d)",
+                             fmu_grid_time(&m->s.grid, m->s.grid.n), st);
         break;
     }
     case 3:

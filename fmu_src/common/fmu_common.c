@@ -2,6 +2,8 @@
  * fmu_common.c — logging and variable-table helpers shared by the FMI entry points, the models
  * and the model-description generator (nothing here depends on a model's GUID).
  */
+#include <float.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -84,3 +86,64 @@ fmi2Status fmu_check_value(const FMUInstance *inst, const FMUVariable *var, int 
     return fmi2OK;
 }
 
+
+/* ---------------------------------------------------------------- time grid */
+
+/** Whole nanoseconds of a duration x (s) if x is within the grid tolerance of them, else 0. */
+static long long whole_ns(double x)
+{
+    const double ns = x * 1e9, r = floor(ns + 0.5);
+    return r >= 1.0 && r < 9.0e15 && fabs(ns - r) <= FMU_GRID_TOL * ns ? (long long)r : 0;
+}
+
+void fmu_grid_init(FMUGrid *g, double t0, double h)
+{
+    const long long ns = whole_ns(h);
+    g->t0 = t0;
+    g->n = 0;
+    g->fixed = h > 0.0;
+    /* a model's own period is kept as given; nanoseconds only where they represent it exactly */
+    g->h = h > 0.0 ? h : 0.0;
+    g->h_ns = h > 0.0 && ns && (double)ns / 1e9 == h ? ns : 0;
+}
+
+double fmu_grid_span(const FMUGrid *g, long long n)
+{
+    return g->h_ns ? (double)(n * g->h_ns) / 1e9 : (double)n * g->h;
+}
+
+double fmu_grid_time(const FMUGrid *g, long long n) { return g->t0 + fmu_grid_span(g, n); }
+
+/** Sets a learned grid's step from a master's step h (s): whole nanoseconds if h is within tolerance of them. */
+static void learn_step(FMUGrid *g, double h)
+{
+    g->h_ns = whole_ns(h);
+    g->h = g->h_ns ? (double)g->h_ns / 1e9 : h;
+}
+
+fmi2Status fmu_grid_step(const FMUInstance *inst, FMUGrid *g, double t, double h, const char *period, long long *k)
+{
+    double tn = fmu_grid_time(g, g->n), tol, r;
+    tol = FMU_GRID_TOL * (g->h > 0.0 ? g->h : h) + 16.0 * DBL_EPSILON * fabs(t);
+    if (!(fabs(t - tn) <= tol))
+        return fmu_error(inst,
+                         "fmi2DoStep: currentCommunicationPoint %.17g s is off the FMU's time grid: expected %.17g s "
+                         "(t0 + n h with t0 = %.17g s, n = %lld, h = %.17g s)",
+                         t, tn, g->t0, g->n, g->h);
+    if (g->h == 0.0) learn_step(g, h);
+    r = (t + h - tn) / g->h;
+    *k = (long long)floor(r + 0.5);
+    if (*k < 1 || !(fabs(t + h - fmu_grid_time(g, g->n + *k)) <= tol)) {
+        if (g->fixed)
+            return fmu_error(inst,
+                             "fmi2DoStep: the communication step h = %.17g s is not a whole multiple of %s = %.17g s "
+                             "(ratio %.9g)",
+                             h, period, g->h, h / g->h);
+        /* the master changed to a step that is no multiple: a new grid from the current point */
+        g->t0 = tn;
+        g->n = 0;
+        learn_step(g, h);
+        *k = 1;
+    }
+    return fmi2OK;
+}

@@ -175,6 +175,46 @@ const char *fmu_full_name(const FMUVariable *var, int k, char *buf, size_t n);
 /** Finds the table row holding value reference `vr`, and the element index within it. */
 const FMUVariable *fmu_find_variable(const ModelInfo *info, unsigned vr, int *element);
 
+/* ---------------------------------------------------------------- time grid */
+
+/**
+ * A model's time grid t0 + n h (s), kept in the model memory (so it is part of an FMU state).
+ *
+ * Masters count time in different ways — t0 + k h, an accumulated t += h, integer nanoseconds —
+ * and their communication points and step sizes differ from each other in the last bits. A model
+ * that snaps each fmi2DoStep to its own grid and computes every time from the index n behaves
+ * bit-identically under all of them; a point farther than FMU_GRID_TOL grid steps from the grid
+ * is refused.
+ */
+typedef struct FMUGrid {
+    double t0;       /**< grid origin: the start time of fmi2SetupExperiment (s) */
+    double h;        /**< grid step (s); 0: not known yet, taken from the master's first step */
+    long long h_ns;  /**< h in whole nanoseconds (times are then (n h_ns) / 1e9, exactly rounded); 0 if not whole */
+    long long n;     /**< grid index of the current communication point */
+    int fixed;       /**< 1: h is the model's own period (a step must be a whole multiple of it); 0: learned from
+                          the master's steps (re-based at the current point when the master changes to another step) */
+} FMUGrid;
+
+/** Largest distance of a communication point from the grid, in grid steps (plus 16 ulps of t). */
+#define FMU_GRID_TOL 1e-6
+
+/** Starts grid g at t0 (s) with the model's own period h (s), or h = 0: learn it from the first step. */
+void fmu_grid_init(FMUGrid *g, double t0, double h);
+
+/** Duration of n grid steps (s): (n h_ns) / 1e9 on a whole-nanosecond grid, else n h. */
+double fmu_grid_span(const FMUGrid *g, long long n);
+
+/** Time of grid point n (s): t0 + fmu_grid_span(g, n). */
+double fmu_grid_time(const FMUGrid *g, long long n);
+
+/**
+ * Snaps fmi2DoStep(t, h) (s) to grid g: t must be grid point g->n, and t + h grid point g->n + k
+ * with k >= 1 (each within the tolerance); returns k in *k. The model advances g->n by k after
+ * its step. `period` names the grid step in messages (e.g. "the control interval Ts"). Errors
+ * (with a message): t off the grid, or on a fixed grid a step that is no whole multiple of h.
+ */
+fmi2Status fmu_grid_step(const FMUInstance *inst, FMUGrid *g, double t, double h, const char *period, long long *k);
+
 /** The model's information (defined once in each model.c). */
 extern const ModelInfo MODEL_INFO;
 

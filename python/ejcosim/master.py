@@ -10,11 +10,13 @@ Loads FMUs, connects outputs to inputs by name, and steps them at a fixed commun
 - ``jacobi``: every component takes its inputs from the outputs at t, then all step (the
   fixed-step algorithm of libcosim).
 
-Clock: ``"float"`` (default) passes t = t0 + k·h and the constant h; ``"ns"`` is libcosim's
-clock, integer nanoseconds: t_k = (t0_ns + k·h_ns)/1e9 and the step t_{k+1} − t_k (which differs
-from h in the last bits). The closed loop with stick–slip friction amplifies these 1-ulp
-differences (PTP, 2.1 s: θ_M and p_tip 2e-6 relative, single samples of u up to 0.65 V), so
-bit-identical agreement with libcosim needs ``"ns"``.
+Clock (:data:`CLOCKS`, :func:`communication_points`), the three ways masters count time:
+``"float"`` (default; fmpy, FMI4j, PyFMI) passes t = t0 + k·h and the constant h; ``"ns"`` is
+libcosim's clock, integer nanoseconds: t_k = (t0_ns + k·h_ns)/1e9 and the step t_{k+1} − t_k (which
+differs from h in the last bits); ``"accumulated"`` (Ecos, FMUComplianceChecker) passes t += h
+(t(400) = 0.10000000000000007, t(8400) = 2.1000000000001959 at h = 0.25 ms). The FMUs snap every
+communication point to their own grid t0 + n·h (``fmu_grid_step``), so the results are
+bit-identical under all three.
 
 Initial values are propagated in initialization mode (outputs → inputs, in order, twice) and
 again after it. The hot loop calls the FMI functions through ctypes on preallocated value
@@ -38,11 +40,34 @@ import numpy as np
 
 from .fmu import FMU, FMUError
 
-__all__ = ["Connection", "Master", "MasterError", "ROOT", "default_system", "simulate"]
+__all__ = ["CLOCKS", "Connection", "Master", "MasterError", "ROOT", "communication_points",
+           "default_system", "simulate"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The paper's control period and the default communication step (s).
 STEP = 0.00025
+#: The master clocks (module docstring): t0 + k·h, integer nanoseconds, accumulated t += h.
+CLOCKS = ("float", "ns", "accumulated")
+
+
+def communication_points(clock: str, t0: float, h: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The communication points t_0 … t_n (s) and the n steps passed with them (s) under ``clock``
+    (:data:`CLOCKS`): ``"float"`` t_k = t0 + k·h, step h; ``"ns"`` t_k = (t0_ns + k·h_ns)/1e9, step
+    t_{k+1} − t_k; ``"accumulated"`` t_{k+1} = t_k + h, step h."""
+    if clock == "ns":
+        t0_ns, h_ns = round(t0 * 1e9), round(h * 1e9)
+        t = np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n_steps + 1)])
+        return t, np.diff(t)
+    if clock == "accumulated":
+        t = np.empty(n_steps + 1)
+        acc = t0
+        for k in range(n_steps + 1):  # one rounding per addition, as a master's t += h
+            t[k] = acc
+            acc += h
+        return t, np.full(n_steps, h)
+    if clock == "float":
+        return t0 + np.arange(n_steps + 1) * h, np.full(n_steps, h)
+    raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, not {clock!r}")
 
 
 class MasterError(RuntimeError):
@@ -99,8 +124,8 @@ class Master:
             raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
         if not step > 0:
             raise ValueError(f"step must be > 0, got {step}")
-        if clock not in ("float", "ns"):
-            raise ValueError(f"clock must be 'float' or 'ns', not {clock!r}")
+        if clock not in CLOCKS:
+            raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, not {clock!r}")
         if clock == "ns" and abs(step * 1e9 - round(step * 1e9)) > 1e-6:
             raise ValueError(f"clock 'ns' needs a step of whole nanoseconds, got {step}")
         self.clock = clock
@@ -236,10 +261,7 @@ class Master:
 
     def _times(self, t0: float, n_steps: int) -> np.ndarray:
         """The communication points t_0 … t_n (s) of the clock."""
-        if self.clock == "ns":
-            t0_ns, h_ns = round(t0 * 1e9), round(self.step * 1e9)
-            return np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n_steps + 1)])
-        return t0 + np.arange(n_steps + 1) * self.step
+        return communication_points(self.clock, t0, self.step, n_steps)[0]
 
     def _recorders(self, comps: dict[str, _Component], outputs: Iterable[str]) -> list[str]:
         columns: list[str] = []
@@ -334,20 +356,16 @@ class Master:
                     raise _call_error(c, "fmi2GetReal", t0 + k * h)
 
         record(0)
-        ns = self.clock == "ns"
-        t0_ns, h_ns = round(t0 * 1e9), round(h * 1e9)
+        times, steps = communication_points(self.clock, t0, h, n_steps)
         jacobi = self.algorithm == "jacobi"
         tick = max(1, n_steps // 20)
         wall = _time.perf_counter()
         ev = 0
         next_event = events[0][0] if events else -1
         for k in range(n_steps):
-            if ns:  # libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k
-                t = (t0_ns + k * h_ns) / 1e9
-                c_h.value = (t0_ns + (k + 1) * h_ns) / 1e9 - t
-            else:
-                t = t0 + k * h
+            t = float(times[k])
             c_t.value = t
+            c_h.value = float(steps[k])
             while k == next_event:
                 _, c, vr, val = events[ev]
                 if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:

@@ -44,8 +44,9 @@ def add_simulate_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--ssv", action="append", metavar="[COMP=]FILE.ssv",
                    help="parameter set applied after the SSP's bindings, e.g. a supplier's "
                         "ElasticJointRobot=gear.ssv (repeatable; COMP may be a comma-separated list)")
-    s.add_argument("--clock", choices=["float", "ns"], default="float",
-                   help="master clock: t0 + k h (float), or libcosim's integer nanoseconds (ns)")
+    s.add_argument("--clock", choices=["float", "ns", "accumulated"], default="float",
+                   help="master clock: t0 + k h (float), libcosim's integer nanoseconds (ns), or t += h "
+                        "(accumulated, as Ecos)")
     s.add_argument("--tool", choices=["fmpy", "libcosim"], default="fmpy",
                    help="run the SSP with the fmpy master (default) or in libcosim (libcosimpy; the SSP "
                         "as it is: no --ssv/--set)")
