@@ -28,11 +28,20 @@ nominal set (``fmu_src/robot_model/nominal_parameters.h`` is generated from
 ``pack`` writes one archive per experiment (its SSD as ``SystemStructure.ssd``, the FMUs under
 ``resources/``, the bound ``.ssv`` files under ``parameters/``), checks it against the SSP 1.0
 schema and the FMUs, and reads it back (the read must equal what was packed).
+
+In an archive every bound set carries one name, the experiment's (``PTP``, ``CP``;
+:func:`archive_set_names`): Ecos applies parameter sets by name, collecting the sets of that
+name over all components (``ssp.cpp`` ``parse_elements``), and applies only the one named with
+``--parameterSet`` (none without it). With one name per archive ``--parameterSet PTP`` applies
+every binding; libcosim (the first binding of each component) and the fmpy master (all
+bindings) do not look at the name. The library files under ``ssp/parameters/`` keep their own
+names.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from dataclasses import dataclass
@@ -40,7 +49,7 @@ from pathlib import Path
 
 from ..fmu import scalar_names
 from ..master import CLOSED_LOOP_CONNECTIONS, ROOT, STEP
-from .archive import read_ssp, write_ssp
+from .archive import SSP, read_ssp, write_ssp
 from .check import ModelInfo, check_ssp, model_info
 from .schema import validate_ssd, validate_ssv
 from .ssd import (
@@ -54,7 +63,7 @@ from .ssd import (
 )
 from .ssv import Parameter, ParameterSet, Unit, read_ssv, ssv_string
 
-__all__ = ["EXPERIMENTS", "Experiment", "generate", "pack", "sources"]
+__all__ = ["EXPERIMENTS", "Experiment", "archive_set_names", "generate", "pack", "sources"]
 
 TG, MC, EJR = "TrajectoryGenerator", "MotionController", "ElasticJointRobot"
 #: Components in step order (Gauss–Seidel: trajectory, controller, plant).
@@ -260,6 +269,21 @@ def generate(check: bool = False) -> list[Path]:
     return changed
 
 
+def archive_set_names(ssp: SSP, name: str) -> SSP:
+    """The SSP with every bound parameter set (files and inline sets) named ``name`` (module
+    docstring: so that Ecos's ``--parameterSet name`` applies all of them)."""
+    sets = {k: dataclasses.replace(ps, name=name) for k, ps in ssp.parameter_sets.items()}
+
+    def rename(b: ParameterBinding) -> ParameterBinding:
+        if b.values is None:
+            return b
+        return dataclasses.replace(b, values=dataclasses.replace(b.values, name=name))
+
+    ssd = dataclasses.replace(ssp.ssd, components=[
+        dataclasses.replace(c, bindings=[rename(b) for b in c.bindings]) for c in ssp.ssd.components])
+    return dataclasses.replace(ssp, ssd=ssd, parameter_sets=sets)
+
+
 def pack(out: Path | None = None, fmu_dir: Path | None = None, ssp_dir: Path | None = None,
          quiet: bool = False) -> list[Path]:
     """Pack one ``.ssp`` per experiment into ``out`` (default ``ssp/``), each checked against the
@@ -269,7 +293,7 @@ def pack(out: Path | None = None, fmu_dir: Path | None = None, ssp_dir: Path | N
     ssp_dir = Path(ssp_dir or SSP_DIR)
     paths = []
     for exp in EXPERIMENTS:
-        ssp = read_ssp(ssp_dir / exp.ssd, resource_dir=fmu_dir)
+        ssp = archive_set_names(read_ssp(ssp_dir / exp.ssd, resource_dir=fmu_dir), exp.name)
         check_ssp(ssp)
         path = write_ssp(ssp, out / f"{exp.name}.ssp")
         back = read_ssp(path)  # schema-checks the packed SSD and every packed .ssv again
