@@ -1,0 +1,280 @@
+"""The same result in every co-simulation tool (issue 10): the unchanged FMUs and the PTP/CP
+archives in the project's fmpy master under the three ways masters count time, libcosim, Ecos,
+FMI4j (a small Java master, tests/java/fmi4j-master) and the FMU Manipulation Toolbox's container
+FMU run in fmpy. Each tool missing here is skipped, naming it (under CI=true it must run)."""
+
+from __future__ import annotations
+
+import functools
+import math
+import subprocess
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from conftest import IN_CI, MODELS, ROOT, fmu_path, require_module, require_tool
+from ejcosim.master import CLOCKS, communication_points
+from ejcosim.ssp import read_ssp, run_ssp, write_ssp
+from ejcosim.ssp.build import EXPERIMENTS, pack
+from ejcosim.ssp.check import check_ssp
+from ejcosim.ssp.run import DEFAULT_OUTPUTS, ssp_parameters
+from ejcosim.ssp.ssv import SSPError
+
+GROUPS = DEFAULT_OUTPUTS  # theta_M, u, p_tip
+ALGORITHMS = ("jacobi", "gauss-seidel")
+EXPERIMENT_NAMES = tuple(e.name for e in EXPERIMENTS)
+FMI4J = ROOT / "tests" / "java" / "fmi4j-master"
+ECOS_INSTALL = "apt-get install libtbb12 && pip install ecospy==0.7.2"
+TOOLBOX_INSTALL = "pip install fmu-manipulation-toolbox==2.0"
+
+
+@pytest.fixture(scope="module")
+def packed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("ssp")
+    return {p.stem: p for p in pack(out, quiet=True)}
+
+
+@functools.cache
+def _master_run(path: str, algorithm: str, clock: str) -> np.ndarray:
+    """The project's master on an archive (cached: several tests compare with the same run)."""
+    return run_ssp(path, outputs=GROUPS, algorithm=algorithm, clock=clock)
+
+
+def _signal_columns(r: np.ndarray) -> list[str]:
+    return [n for n in r.dtype.names if n != "time"]
+
+
+def _assert_identical(a: np.ndarray, b: np.ndarray, what: str) -> None:
+    """theta_M, u and p_tip of two runs are bit-identical over the whole run (prints the largest
+    difference of each group, relative to the group's largest magnitude)."""
+    assert len(a) == len(b), f"{what}: {len(a)} vs {len(b)} samples"
+    assert _signal_columns(a) == _signal_columns(b), what
+    for g in GROUPS:
+        cols = [c for c in _signal_columns(a) if c.startswith(g + "[")]
+        d = max(float(np.max(np.abs(a[c] - b[c]))) for c in cols)
+        scale = max(float(np.max(np.abs(b[c]))) for c in cols)
+        print(f"  {what}: max |d {g}| = {d:.3g} ({d / scale:.3g} relative)")
+    for c in _signal_columns(a):
+        assert np.array_equal(a[c], b[c]), f"{what}: {c} differs (first at sample {np.argmax(a[c] != b[c])})"
+
+
+# ------------------------------------------------------------------------------ the project's master
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+def test_master_clock_conventions_give_identical_results(experiment: str, algorithm: str,
+                                                         packed: dict[str, Path]) -> None:
+    """t0 + k h, integer ns and accumulated t += h pass communication points that differ in the last
+    bits (the accumulated t(400) = 0.10000000000000007, a segment boundary of the trajectory); the
+    FMUs snap them to their grid, so theta_M, u and p_tip are identical."""
+    path = str(packed[experiment])
+    runs = {c: _master_run(path, algorithm, c) for c in CLOCKS}
+    t_float, t_acc = runs["float"]["time"], runs["accumulated"]["time"]
+    assert t_acc[400] == 0.10000000000000007 and t_acc[400] != t_float[400]
+    assert not np.array_equal(runs["ns"]["time"], t_float)  # the conventions really differ
+    print(f"\n{experiment}, {algorithm}: end time (float / ns / accumulated) {t_float[-1]!r} / "
+          f"{runs['ns']['time'][-1]!r} / {t_acc[-1]!r}")
+    for c in ("ns", "accumulated"):
+        _assert_identical(runs[c], runs["float"], f"clock {c} vs float")
+
+
+def test_off_grid_communication_points_are_refused() -> None:
+    """A point more than the tolerance (1e-6 of a grid step) off the grid is an error naming it;
+    a point off by the accumulated clock's drift (2e-13 s) is not."""
+    from ejcosim.fmu import FMU, FMUError
+
+    for model in MODELS:
+        with FMU(fmu_path(model)) as f:
+            f.initialize()
+            f._call("fmi2DoStep", f.slave.doStep, 0.0, 0.00025)
+            f._call("fmi2DoStep", f.slave.doStep, 0.00025 + 2e-13, 0.00025)
+            with pytest.raises(FMUError, match="off the FMU's time grid"):
+                f._call("fmi2DoStep", f.slave.doStep, 0.0005 + 1e-9, 0.00025)
+
+
+# ------------------------------------------------------------------------------ Ecos
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
+                                                            packed: dict[str, Path]) -> None:
+    """Ecos (ecospy) loads the archive itself, applies its parameter set (every binding shares the
+    experiment's name) and runs it with its Jacobi algorithm and accumulated clock: bit-identical to
+    libcosim and to the project's Jacobi master under every clock. CP starts from the square's start
+    posture (CP_start_posture.ssv)."""
+    require_module("ecospy", ECOS_INSTALL)
+    from ejcosim.ssp.cosim import available as libcosim_missing
+    from ejcosim.ssp.cosim import run_libcosim
+    from ejcosim.ssp.ecos import ecos_set_name, ecos_version, run_ecos
+
+    path = packed[experiment]
+    assert ecos_set_name(path) == experiment
+    ecos = run_ecos(path, outputs=GROUPS)
+    print(f"\n{ecos_version()}, {experiment}.ssp, {len(ecos) - 1} steps:")
+    n = len(ecos) - 1
+    acc, _ = communication_points("accumulated", 0.0, 0.00025, n)
+    assert np.array_equal(ecos["time"], acc)  # Ecos's own clock is t += h
+    for clock in CLOCKS:
+        _assert_identical(ecos, _master_run(str(path), "jacobi", clock), f"Ecos vs master (Jacobi, {clock})")
+    if libcosim_missing() is None:
+        _assert_identical(ecos, run_libcosim(path, outputs=GROUPS), "Ecos vs libcosim")
+    elif IN_CI:
+        pytest.fail(libcosim_missing())
+    ssp = read_ssp(path)
+    plant = dict(ssp_parameters(ssp, check_ssp(ssp))["ElasticJointRobot"])
+    q0 = [plant.get(f"q0[{i}]", [0, math.pi / 2, 0, 0, 0, 0][i - 1]) for i in range(1, 7)]
+    from ejcosim import experiments as ex
+
+    n_G = ex.defaults("ElasticJointRobot")
+    th0 = [ecos[f"ElasticJointRobot.theta_M[{i}]"][0] for i in range(1, 7)]
+    assert th0 == [q / n_G[f"n_G[{i}]"] for i, q in enumerate(q0, start=1)]  # the archive's start posture
+    if experiment == "CP":
+        assert abs(q0[0] - (-0.1798535)) < 1e-7  # the square's P1, not the PTP start
+
+
+def test_ecos_would_drop_bindings_of_other_names(packed: dict[str, Path], tmp_path: Path) -> None:
+    """Ecos applies only the sets of the one name given: an archive whose bound sets carry their
+    library names (PTP, Table2_controller, TV800_nominal) is refused by the runner."""
+    from ejcosim.ssp.ecos import ecos_set_name
+
+    ssp = read_ssp(ROOT / "ssp" / "SystemStructure.ssd", resource_dir=ROOT / "fmus")
+    path = write_ssp(ssp, tmp_path / "library_names.ssp")
+    with pytest.raises(SSPError, match="Ecos applies the sets of one name only"):
+        ecos_set_name(path)
+
+
+# ------------------------------------------------------------------------------ FMI4j
+
+
+@pytest.fixture(scope="module")
+def fmi4j_classpath() -> str:
+    """Builds tests/java/fmi4j-master with Maven (FMI4j from Maven Central) once per session."""
+    require_tool("java", "apt-get install openjdk-17-jdk-headless")
+    mvn = require_tool("mvn", "apt-get install maven")
+    r = subprocess.run([mvn, "-q", "-B", "-f", str(FMI4J / "pom.xml"), "package"], capture_output=True,
+                       text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    target = FMI4J / "target"
+    return f"{target / 'fmi4j-master.jar'}:{target / 'lib' / '*'}"
+
+
+def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock: str,
+               columns: list[str]) -> np.ndarray:
+    """Runs the archive's FMUs (unchanged, extracted) with its parameters in the FMI4j master."""
+    ssp = read_ssp(archive)
+    models = check_ssp(ssp)
+    params = ssp_parameters(ssp, models)
+    de = ssp.ssd.default_experiment
+    n = int(round((de.stop_time - (de.start_time or 0.0)) / de.step_size))
+    lines = [f"start {de.start_time or 0.0!r}", f"step {de.step_size!r}", f"steps {n}",
+             f"algorithm {algorithm}", f"clock {clock}", f"out {work / 'result.csv'}"]
+    for comp in ssp.ssd.components:
+        p = work / f"{comp.name}.fmu"
+        p.write_bytes(ssp.resource(comp.source))
+        lines.append(f"fmu {comp.name} {p}")
+    for comp, values in params.items():
+        for var, v in values.items():
+            kind = models[comp].variables[var].type
+            if kind == "Real":
+                text = repr(float(v))
+            else:
+                text = str(bool(v)).lower() if kind == "Boolean" else str(int(v))
+            lines.append(f"set {comp} {var} {kind} {text}")
+    for c in ssp.ssd.connections:
+        lines.append(f"connect {c.start_element} {c.start_connector} {c.end_element} {c.end_connector}")
+    for col in columns:
+        comp, _, var = col.partition(".")
+        lines.append(f"record {comp} {var}")
+    cfg = work / "master.cfg"
+    cfg.write_text("\n".join(lines) + "\n")
+    r = subprocess.run(["java", "-cp", classpath, "ejcosim.Fmi4jMaster", str(cfg)], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    rows = (work / "result.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert header == ["time", *columns]
+    data = np.array([[float.fromhex(x) for x in row.split(",")] for row in rows[1:]])
+    out = np.zeros(len(data), dtype=[(h, float) for h in header])
+    for j, h in enumerate(header):
+        out[h] = data[:, j]
+    return out
+
+
+@pytest.mark.parametrize("clock", CLOCKS)
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+def test_fmi4j_equals_the_master(experiment: str, algorithm: str, clock: str, packed: dict[str, Path],
+                                 fmi4j_classpath: str, tmp_path: Path) -> None:
+    """FMI4j 0.38.0 (JNI) drives the archive's FMUs with the same algorithm and clock as the project's
+    master: bit-identical theta_M, u and p_tip, Jacobi and Gauss-Seidel, under every clock."""
+    ref = _master_run(str(packed[experiment]), algorithm, clock)
+    got = _fmi4j_run(fmi4j_classpath, packed[experiment], tmp_path, algorithm, clock, _signal_columns(ref))
+    assert np.array_equal(got["time"], ref["time"])  # the same clock
+    print(f"\nFMI4j 0.38.0, {experiment}, {algorithm}, clock {clock}:")
+    _assert_identical(got, ref, "FMI4j vs master")
+
+
+# ------------------------------------------------------------------------------ FMU Manipulation Toolbox
+
+
+def test_toolbox_container_of_ptp_runs_in_fmpy_like_the_jacobi_master(packed: dict[str, Path],
+                                                                      tmp_path: Path) -> None:
+    """The toolbox builds a container FMU from PTP.ssp (its SSP reader takes the components and the
+    connections, not the parameter bindings: PTP's sets are the FMU defaults) and initialises the
+    MotionController without the values its inputs get from the loop (it warns so). The controller
+    then restarts steady from the measured theta_M: u at t = 0 is the hold command, and the container
+    (its internal scheduling is Jacobi: every embedded FMU steps from the values at t) run in fmpy
+    equals the master's Jacobi run. The stop time comes from the FMUs' DefaultExperiment: 2.1 s."""
+    require_module("fmu_manipulation_toolbox", TOOLBOX_INSTALL)
+    import fmpy
+    from fmu_manipulation_toolbox.assembly import Assembly
+
+    (tmp_path / "PTP.ssp").write_bytes(packed["PTP"].read_bytes())
+    asm = Assembly("PTP.ssp", fmu_directory=tmp_path)
+    by_model = {Path(n).stem: n for n in asm.root.fmu_names_list}
+    ref = _master_run(str(packed["PTP"]), "jacobi", "float")
+    columns = _signal_columns(ref)
+    for col in columns:  # expose the recorded signals as the container's outputs
+        comp, _, var = col.partition(".")
+        asm.root.add_output(by_model[comp], var, col)
+    asm.make_fmu()
+    container = tmp_path / "PTP.fmu"
+    md = fmpy.read_model_description(str(container))
+    assert md.defaultExperiment.stopTime == "2.1" or float(md.defaultExperiment.stopTime) == 2.1
+    r = fmpy.simulate_fmu(str(container), output=columns, output_interval=0.00025)
+    u2 = r["MotionController.u[2]"][0]
+    print(f"\ntoolbox container of PTP.ssp in fmpy {fmpy.__version__}: u[2](0) = {u2:.6g} V "
+          f"(master: {ref['MotionController.u[2]'][0]:.6g} V), {len(r) - 1} steps to t = {r['time'][-1]} s")
+    assert u2 == ref["MotionController.u[2]"][0] and abs(u2 - (-2.06)) < 0.01
+    got = np.zeros(len(r), dtype=ref.dtype)
+    got["time"] = r["time"]
+    for c in columns:
+        got[c] = r[c]
+    _assert_identical(got, ref, "toolbox container vs master (Jacobi)")
+
+
+# ------------------------------------------------------------------------------ what importers read
+
+
+def _model_description(model: str) -> ET.Element:
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def test_every_input_has_a_start_value_and_experiments_agree() -> None:
+    """Unconnected inputs (brake, tau_dist, omega_M) keep their start values: every input declares
+    one (FMI 2.0's way to say an input may stay unconnected). Each FMU's DefaultExperiment equals
+    the PTP archive's (stop 2.1 s, step 0.25 ms; no tolerance: fixed-step co-simulation)."""
+    ssd = read_ssp(ROOT / "ssp" / "SystemStructure.ssd", resource_dir=ROOT / "fmus").ssd.default_experiment
+    for model in MODELS:
+        root = _model_description(model)
+        for sv in root.iter("ScalarVariable"):
+            if sv.get("causality") == "input":
+                assert sv[0].get("start") is not None, f"{model}: input {sv.get('name')} has no start value"
+        de = root.find("DefaultExperiment")
+        assert float(de.get("stopTime")) == ssd.stop_time, model
+        assert float(de.get("stepSize")) == ssd.step_size, model
+        assert float(de.get("startTime")) == ssd.start_time and de.get("tolerance") is None, model
