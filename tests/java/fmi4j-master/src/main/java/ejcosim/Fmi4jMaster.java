@@ -78,7 +78,12 @@ public final class Fmi4jMaster {
         switch (type) {
             case "Real": ok = c.slave.writeReal(vr, new double[] {Double.parseDouble(value)}).isOK(); break;
             case "Integer": ok = c.slave.writeInteger(vr, new int[] {Integer.parseInt(value)}).isOK(); break;
-            case "Boolean": ok = c.slave.writeBoolean(vr, new boolean[] {Boolean.parseBoolean(value)}).isOK(); break;
+            case "Boolean":
+                // FMI4j 0.38.0's JNI setBoolean passes the Java boolean[] (1 byte each) as fmi2Boolean* (int,
+                // 4 bytes) without converting: a 1-element array makes the FMU read 3 bytes past it (garbage,
+                // so false arrives as true). Padded with false, the first int is the value (little endian).
+                ok = c.slave.writeBoolean(vr, new boolean[] {Boolean.parseBoolean(value), false, false, false}).isOK();
+                break;
             default: throw new IllegalArgumentException("set " + c.name + "." + var + ": unknown type " + type);
         }
         check(ok, c, "fmi2Set" + type + "(" + var + ")");
@@ -140,14 +145,24 @@ public final class Fmi4jMaster {
         for (int pass = 0; pass < 2; pass++) for (Comp c : order) c.transfer();
         for (Comp c : order) check(c.slave.exitInitializationMode(), c, "fmi2ExitInitializationMode");
 
-        long[][] recVr = new long[records.size()][];
-        Comp[] recComp = new Comp[records.size()];
-        for (int j = 0; j < records.size(); j++) {
-            recComp[j] = comps.get(records.get(j)[1]);
-            recVr[j] = new long[] {recComp[j].vr(records.get(j)[2])};
+        // recorded variables: one read per component, in the order of the record lines
+        Map<Comp, List<Integer>> recCols = new LinkedHashMap<>();
+        for (int j = 0; j < records.size(); j++)
+            recCols.computeIfAbsent(comps.get(records.get(j)[1]), k -> new ArrayList<>()).add(j);
+        List<Comp> recComp = new ArrayList<>(recCols.keySet());
+        long[][] recVr = new long[recComp.size()][];
+        int[][] recIdx = new int[recComp.size()][];
+        for (int i = 0; i < recComp.size(); i++) {
+            List<Integer> cols = recCols.get(recComp.get(i));
+            recVr[i] = new long[cols.size()];
+            recIdx[i] = new int[cols.size()];
+            for (int j = 0; j < cols.size(); j++) {
+                recIdx[i][j] = cols.get(j);
+                recVr[i][j] = recComp.get(i).vr(records.get(cols.get(j))[2]);
+            }
         }
+        double[] rowValues = new double[records.size()];
         long t0ns = Math.round(t0 * 1e9), hns = Math.round(h * 1e9);
-        double[] one = new double[1];
         try (BufferedWriter wr = Files.newBufferedWriter(Path.of(out), StandardCharsets.UTF_8)) {
             StringBuilder head = new StringBuilder("time");
             for (String[] r : records) head.append(',').append(r[1]).append('.').append(r[2]);
@@ -155,10 +170,12 @@ public final class Fmi4jMaster {
             double t = t0, acc = t0;
             for (long k = 0; ; k++) {
                 StringBuilder row = new StringBuilder(Double.toHexString(t));
-                for (int j = 0; j < recVr.length; j++) {
-                    check(recComp[j].slave.readReal(recVr[j], one).isOK(), recComp[j], "fmi2GetReal");
-                    row.append(',').append(Double.toHexString(one[0]));
+                for (int i = 0; i < recVr.length; i++) {
+                    double[] v = new double[recVr[i].length];
+                    check(recComp.get(i).slave.readReal(recVr[i], v).isOK(), recComp.get(i), "fmi2GetReal");
+                    for (int j = 0; j < v.length; j++) rowValues[recIdx[i][j]] = v[j];
                 }
+                for (double x : rowValues) row.append(',').append(Double.toHexString(x));
                 wr.write(row.append('\n').toString());
                 if (k == n) break;
                 double tk, hk;
