@@ -47,9 +47,9 @@ def add_simulate_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--clock", choices=["float", "ns", "accumulated"], default="float",
                    help="master clock: t0 + k h (float), libcosim's integer nanoseconds (ns), or t += h "
                         "(accumulated, as Ecos)")
-    s.add_argument("--tool", choices=["fmpy", "libcosim"], default="fmpy",
-                   help="run the SSP with the fmpy master (default) or in libcosim (libcosimpy; the SSP "
-                        "as it is: no --ssv/--set)")
+    s.add_argument("--tool", choices=["fmpy", "libcosim", "ecos"], default="fmpy",
+                   help="run the SSP with the fmpy master (default), in libcosim (libcosimpy) or in Ecos "
+                        "(ecospy; the SSP as it is: no --ssv/--set)")
 
 
 def add_arguments(sub: Any) -> None:
@@ -116,14 +116,15 @@ def simulate(a: argparse.Namespace) -> int:
         comp, var, value = parse_assignment(text)
         params.setdefault(comp, {})[var] = value
     outputs = a.output or DEFAULT_OUTPUTS
-    if a.tool == "libcosim":
+    if a.tool in ("libcosim", "ecos"):
         from .cosim import run_libcosim
+        from .ecos import run_ecos
 
         if ssv or params or a.algorithm != "gauss-seidel" or a.clock != "float":
-            raise SSPError("--tool libcosim runs the SSP as it is (its own Jacobi fixed-step algorithm "
+            raise SSPError(f"--tool {a.tool} runs the SSP as it is (its own Jacobi fixed-step algorithm "
                            "and clock): no --ssv, --set, --algorithm or --clock")
-        result = run_libcosim(a.ssp, a.stop_time, outputs)
-        a.algorithm = "libcosim"
+        result = (run_libcosim if a.tool == "libcosim" else run_ecos)(a.ssp, a.stop_time, outputs)
+        a.algorithm = a.tool
     else:
         result = run_ssp(ssp, a.stop_time, ssv=ssv, parameters=params, outputs=outputs,
                          algorithm=a.algorithm, clock=a.clock, progress=a.progress)
