@@ -93,6 +93,14 @@ def test_off_grid_communication_points_are_refused() -> None:
             f._call("fmi2DoStep", f.slave.doStep, 0.00025 + 2e-13, 0.00025)
             with pytest.raises(FMUError, match="off the FMU's time grid"):
                 f._call("fmi2DoStep", f.slave.doStep, 0.0005 + 1e-9, 0.00025)
+    with FMU(fmu_path("TrajectoryGenerator")) as f:  # a long run on an accumulated clock
+        f.initialize()
+        t, h, n = 0.0, 0.00025, 480_000  # 120 s: the drift reaches 2.5e-10 s (1e-6 steps) after 84 s
+        step = f.slave.doStep
+        for _ in range(n):
+            step(t, h)
+            t += h
+        assert abs(t - 120.0) > 1e-6 * h and f.get("segment") == 4  # PTP repeats every 2 s: the dwell at q_A
 
 
 # ------------------------------------------------------------------------------ Ecos

@@ -123,8 +123,11 @@ static void learn_step(FMUGrid *g, double h)
 
 fmi2Status fmu_grid_step(const FMUInstance *inst, FMUGrid *g, double t, double h, const char *period, long long *k)
 {
+    const double hg = g->h > 0.0 ? g->h : h;
     double tn = fmu_grid_time(g, g->n), tol, r;
-    tol = FMU_GRID_TOL * (g->h > 0.0 ? g->h : h) + 16.0 * DBL_EPSILON * fabs(t);
+    /* FMU_GRID_TOL of a step, plus the bound on an accumulated clock's rounding after n additions
+     * (each at most half an ulp of t); at most a quarter step, so the nearest grid point is unique */
+    tol = fmin(FMU_GRID_TOL * hg + ((double)g->n + 16.0) * DBL_EPSILON * fabs(t), 0.25 * hg);
     if (!(fabs(t - tn) <= tol))
         return fmu_error(inst,
                          "fmi2DoStep: currentCommunicationPoint %.17g s is off the FMU's time grid: expected %.17g s "

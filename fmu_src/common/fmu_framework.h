@@ -195,7 +195,11 @@ typedef struct FMUGrid {
                           the master's steps (re-based at the current point when the master changes to another step) */
 } FMUGrid;
 
-/** Largest distance of a communication point from the grid, in grid steps (plus 16 ulps of t). */
+/**
+ * Largest distance of a communication point from the grid, in grid steps, plus (n + 16) eps |t|:
+ * the most an accumulated clock (t += h, half an ulp per addition) can drift after n steps, about
+ * 1e-4 of a 0.25 ms step after 1000 s; never more than a quarter step.
+ */
 #define FMU_GRID_TOL 1e-6
 
 /** Starts grid g at t0 (s) with the model's own period h (s), or h = 0: learn it from the first step. */
