@@ -236,7 +236,7 @@ const ModelInfo MODEL_INFO = {
     VR_COUNT_,
     sizeof(Model),
     0,
-    2.1, /* the PTP experiment of the SSD (t_start + 2 (T_move + T_dwell)): importers take their stop time from here */
+    2.1, /* DefaultExperiment stopTime (s): the PTP.ssd experiment, t_start + 2 (T_move + T_dwell) */
     0.00025,
     model_set_defaults,
     model_initialize,

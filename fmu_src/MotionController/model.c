@@ -26,7 +26,8 @@
  *
  * Steady start (SPEC 4.5): the initial state is taken from the inputs at initialisation
  * (theta_M, q_ref); if theta_M has changed when the first sample is computed (a master that does
- * not propagate initial values in initialization mode), it is taken again from the current inputs. The observer starts at rest in the sagged static equilibrium of its own model
+ * not propagate initial values in initialization mode), it is taken again from the current inputs.
+ * The observer starts at rest in the sagged static equilibrium of its own model
  * with its gear input side at n_G theta_M; the velocity integrator starts so that the first
  * command equals the torque that holds the controller model's sagged links, n_G K_G (n_G th_M -
  * th_L) / e, exactly (the part the feedforward's gravity term does not already supply); the
@@ -472,7 +473,7 @@ const ModelInfo MODEL_INFO = {
     VR_COUNT_,
     sizeof(Model),
     0,
-    2.1, /* the PTP experiment of the SSD (t_start + 2 (T_move + T_dwell)): importers take their stop time from here */
+    2.1, /* DefaultExperiment stopTime (s): the PTP.ssd experiment, t_start + 2 (T_move + T_dwell) */
     0.00025,
     model_set_defaults,
     model_initialize,
