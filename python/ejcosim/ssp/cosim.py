@@ -7,7 +7,8 @@ outputs are transferred (``fixed_step_algorithm.cpp``: ``do_step`` sets the pend
 calls ``fmi2DoStep``, reads the outputs; ``calculate_and_transfer`` afterwards). Its clock is
 integer nanoseconds: ``currentCommunicationPoint`` = t_k as a double, the step t_{k+1} − t_k
 (``time.hpp``, ``to_double_duration``). The fmpy master reproduces both with
-``algorithm="jacobi", clock="ns"``.
+``algorithm="jacobi", clock="ns"``; since the FMUs snap every communication point to their own
+grid, its other clocks give the same result.
 
 Two libcosim behaviours this module guards against, because they would otherwise change results
 silently: it applies only the *first* parameter binding of a component (``ssp_loader.cpp``), and
