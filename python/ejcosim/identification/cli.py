@@ -172,7 +172,6 @@ def _progress(quiet: bool):
 
 def run(a: argparse.Namespace) -> int:
     """Run the command; returns the exit status."""
-    from .. import paths
     from ..model.paramsets import read_ssv
     from . import pipeline, report
 

@@ -49,8 +49,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .. import paths
 from .. import control_law as cl
+from .. import paths
 from ..model import symbolic
 from ..model.geometry import GRAVITY, NJ
 from ..model.parameters import ALL_BASE_NAMES, NPI

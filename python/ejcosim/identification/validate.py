@@ -22,7 +22,7 @@ import numpy as np
 
 from ..model.parameters import ALL_BASE_NAMES
 from ..model.paramsets import PlantParameters
-from ..names import MC
+from ..names import EJR, MC
 from . import acquire
 from .elastic import Consistency
 

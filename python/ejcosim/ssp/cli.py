@@ -44,11 +44,12 @@ def add_simulate_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("--ssv", action="append", metavar="[COMP=]FILE.ssv",
                    help="parameter set applied after the SSP's bindings, e.g. a supplier's "
                         "ElasticJointRobot=gear.ssv (repeatable; COMP may be a comma-separated list)")
-    s.add_argument("--clock", choices=["float", "ns"], default="float",
-                   help="master clock: t0 + k h (float), or libcosim's integer nanoseconds (ns)")
-    s.add_argument("--tool", choices=["fmpy", "libcosim"], default="fmpy",
-                   help="run the SSP with the fmpy master (default) or in libcosim (libcosimpy; the SSP "
-                        "as it is: no --ssv/--set)")
+    s.add_argument("--clock", choices=["float", "ns", "accumulated"], default="float",
+                   help="master clock: t0 + k h (float), libcosim's integer nanoseconds (ns), or t += h "
+                        "(accumulated, as Ecos)")
+    s.add_argument("--tool", choices=["fmpy", "libcosim", "ecos"], default="fmpy",
+                   help="run the SSP with the fmpy master (default), in libcosim (libcosimpy) or in Ecos "
+                        "(ecospy; the SSP as it is: no --ssv/--set)")
 
 
 def add_arguments(sub: Any) -> None:
@@ -112,14 +113,15 @@ def simulate(a: argparse.Namespace) -> int:
     ssv = [x for spec in (a.ssv or []) for x in _sets_for(spec, comps, models)]
     params = set_options(a.set)
     outputs = a.output or DEFAULT_OUTPUTS
-    if a.tool == "libcosim":
+    if a.tool in ("libcosim", "ecos"):
         from .cosim import run_libcosim
+        from .ecos import run_ecos
 
         if ssv or params or a.algorithm != "gauss-seidel" or a.clock != "float":
-            raise SSPError("--tool libcosim runs the SSP as it is (its own Jacobi fixed-step algorithm "
+            raise SSPError(f"--tool {a.tool} runs the SSP as it is (its own Jacobi fixed-step algorithm "
                            "and clock): no --ssv, --set, --algorithm or --clock")
-        result = run_libcosim(a.ssp, a.stop_time, outputs)
-        a.algorithm = "libcosim"
+        result = (run_libcosim if a.tool == "libcosim" else run_ecos)(a.ssp, a.stop_time, outputs)
+        a.algorithm = a.tool
     else:
         result = run_ssp(ssp, a.stop_time, ssv=ssv, parameters=params, outputs=outputs,
                          algorithm=a.algorithm, clock=a.clock, progress=a.progress)
