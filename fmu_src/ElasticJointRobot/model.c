@@ -228,6 +228,7 @@ static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int p
             return fmu_error(inst, "restored state: friction mode of motor %d = %d, must be 0 or 1", i + 1, m->s.st.stuck[i]);
     }
     if (m->s.st.n_events < 0) return fmu_error(inst, "restored state: friction event count %lld < 0", m->s.st.n_events);
+    if (fmu_grid_check(inst, &m->s.grid, 0.0) != fmi2OK) return fmi2Error;
     if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
     return mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "restored state");
 }

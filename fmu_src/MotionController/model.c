@@ -501,6 +501,7 @@ static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int p
     if (s->obs.n_events < 0 || s->n_samples < 0)
         return fmu_error(inst, "restored state: negative count (friction events %lld, samples %lld)", s->obs.n_events,
                          s->n_samples);
+    if (fmu_grid_check(inst, &s->grid, m->v.Ts) != fmi2OK) return fmi2Error;
     if (m->v.check_workspace && mc_check_workspace(inst, s->pm.pi) != fmi2OK) return fmi2Error;
     return mc_check_pd(inst, s->po.pi, s->obs.x + XL, "restored state (observer)");
 }

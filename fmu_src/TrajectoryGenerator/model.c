@@ -542,19 +542,18 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
 /**
  * Checks a restored state (ModelInfo.validate_state; the framework has checked every variable,
  * step_joint and mode included, against its table row). Initialised: the clock is finite and
- * ordered, and initialising a copy again from its parameters (the same checks as
+ * ordered (fmu_grid_check), and initialising a copy again from its parameters (the same checks as
  * fmi2ExitInitializationMode: joint limits, the whole CP path) succeeds and gives exactly the
- * CP corners, arm configuration and edge time the state holds.
+ * CP corners, arm configuration and edge time the state holds; the grid passes fmu_grid_check.
  */
 static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int phase)
 {
     const Model *m = (const Model *)mem;
     Model g;
     if (phase != FMU_STEP_COMPLETE && phase != FMU_TERMINATED) return fmi2OK;
-    if (!isfinite(m->s.t0) || !isfinite(m->s.time) || m->s.time < m->s.t0)
-        return fmu_error(inst, "restored state: invalid clock (start %g s, time %g s)", m->s.t0, m->s.time);
+    if (fmu_grid_check(inst, &m->s.grid, 0.0) != fmi2OK) return fmi2Error;
     g = *m;
-    if (model_initialize(inst, &g, m->s.t0) != fmi2OK) return fmi2Error;
+    if (model_initialize(inst, &g, m->s.grid.t0) != fmi2OK) return fmi2Error;
     if (m->v.mode == 2 && (memcmp(&g.s.arm, &m->s.arm, sizeof g.s.arm) != 0 ||
                            memcmp(g.s.corner, m->s.corner, sizeof g.s.corner) != 0 || g.s.T_edge != m->s.T_edge))
         return fmu_error(inst, "restored state: the CP square data differ from those of the parameters");

@@ -3,6 +3,7 @@
  * and the model-description generator (nothing here depends on a model's GUID).
  */
 #include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -206,5 +207,22 @@ fmi2Status fmu_grid_step(const FMUInstance *inst, FMUGrid *g, double t, double h
         learn_step(g, h);
         *k = 1;
     }
+    return fmi2OK;
+}
+
+fmi2Status fmu_grid_check(const FMUInstance *inst, const FMUGrid *g, double h_model)
+{
+    /* the largest index accepted: 2^53 grid steps (times stay exact integers of steps) */
+    const double n_max = 9007199254740992.0;
+    if (!isfinite(g->t0)) return fmu_error(inst, "restored state: grid origin t0 = %g s is not finite", g->t0);
+    if (g->fixed != 0 && g->fixed != 1) return fmu_error(inst, "restored state: grid flag fixed = %d, must be 0 or 1", g->fixed);
+    if (!(isfinite(g->h) && g->h >= 0.0) || (g->fixed && g->h != h_model))
+        return fmu_error(inst, "restored state: grid step h = %g s refused (%s)", g->h,
+                         g->fixed ? "it must equal the model's period" : "it must be finite and >= 0");
+    if (g->h_ns < 0 || (g->h_ns > 0 && (double)g->h_ns / 1e9 != g->h))
+        return fmu_error(inst, "restored state: grid step %lld ns does not represent h = %.17g s", g->h_ns, g->h);
+    if (g->n < 0 || (double)g->n > n_max || (g->h_ns > 0 && g->n > LLONG_MAX / g->h_ns) ||
+        !isfinite(g->t0 + (double)g->n * g->h))
+        return fmu_error(inst, "restored state: grid index n = %lld out of range", g->n);
     return fmi2OK;
 }

@@ -243,6 +243,14 @@ double fmu_grid_time(const FMUGrid *g, long long n);
  */
 fmi2Status fmu_grid_step(const FMUInstance *inst, FMUGrid *g, double t, double h, const char *period, long long *k);
 
+/**
+ * Checks a restored grid (a model's validate_state): origin finite, step finite and >= 0 (0 only
+ * for a learned grid not yet learned), a whole-nanosecond step consistent with h, index n >= 0
+ * and small enough that every grid time it leads to is finite (n h_ns without overflow), and, on
+ * a fixed grid, the model's own period `h_model` (s). fmi2OK, or fmi2Error naming the field.
+ */
+fmi2Status fmu_grid_check(const FMUInstance *inst, const FMUGrid *g, double h_model);
+
 /** The model's information (defined once in each model.c). */
 extern const ModelInfo MODEL_INFO;
 
