@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the command."""
     from .identification import cli as identify_cli
     from .ssp import cli as ssp_cli
+    from .sweep import cli as sweep_cli
 
     p = argparse.ArgumentParser(prog="python -m ejcosim", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -128,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ssp_cli.add_simulate_arguments(s)
     ssp_cli.add_arguments(sub)
     identify_cli.add_arguments(sub.add_parser("identify", help=identify_cli.HELP))
+    sweep_cli.add_arguments(sub.add_parser("sweep", help=sweep_cli.HELP))
     a = p.parse_args(argv)
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
@@ -139,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.command == "identify":
         return identify_cli.run(a)
+    if a.command == "sweep":
+        return sweep_cli.run(a)
     if ssp_cli.handles(a):
         return ssp_cli.run(a)
     if a.command == "simulate":
