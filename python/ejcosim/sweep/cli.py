@@ -23,7 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "client's paths on a shared file system")
     p.add_argument("--samples", type=int, default=None, help="Monte-Carlo samples (overrides the spec)")
     p.add_argument("--seed", type=int, default=None, help="seed (overrides the spec)")
-    p.add_argument("--stop-time", type=float, default=None, help="simulated time per run (s, overrides the spec)")
+    p.add_argument("--stop-time", type=float, default=None,
+                   help="simulated time per run (s, overrides the spec)")
     p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
                    help="base parameter on top of the spec's, e.g. MotionController.enable_FF=false")
     p.add_argument("--fmu-dir", type=Path, default=None, help="folder of the .fmu files (closed loop)")
@@ -61,7 +62,8 @@ def run(a: argparse.Namespace) -> int:
     except SweepError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    print(f"{res.total} variants: {res.reused} from earlier runs, {res.computed} computed in {res.wall_s:.1f} s")
+    print(f"{res.total} variants: {res.reused} from earlier runs, {res.computed} computed "
+          f"in {res.wall_s:.1f} s")
     print(f"wrote {res.out / 'results.parquet'} and {res.out / 'results.csv'}")
     if not a.no_plots:
         files = plots.plot_all(res.out, spec)

@@ -149,7 +149,8 @@ def plot_all(out: str | Path, spec: Any = None) -> list[Path]:
         if len(case_list) > 1:
             axes.flat[0].legend(fontsize=7)
         fig.suptitle(f"{f} against each variable ({int(ok.sum())} runs)", fontsize=10)
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12 / nrow, top=1 - 0.12 / nrow, hspace=0.45, wspace=0.1)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12 / nrow, top=1 - 0.12 / nrow, hspace=0.45,
+                            wspace=0.1)
         files.append(_save(fig, d / f"scatter_{f}.png", plt))
     if rand and figs:
         files.append(_tornado(table, figs, rand, cases, case_list, ok, d, plt, colors))
@@ -206,8 +207,8 @@ def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str
     return _save(fig, d / "tornado.png", plt)
 
 
-def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np.ndarray, case_list: list[str],
-                  ok: np.ndarray, d: Path, plt: Any, colors: list[str]) -> Path:
+def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np.ndarray,
+                  case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str]) -> Path:
     ncol = min(len(figs), 3)
     nrow = math.ceil(len(figs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.0 * nrow), squeeze=False)
@@ -246,7 +247,8 @@ def _heatmap(table: Mapping[str, Sequence[Any]], f: str, grid: list[str], ok: np
     y = np.array(table[f], dtype=float)
     for i, yl in enumerate(ys):
         for j, xl in enumerate(xs):
-            sel = np.array([_value_label(a) == xl and _value_label(b) == yl for a, b in zip(table[gx], table[gy])])
+            sel = np.array([_value_label(a) == xl and _value_label(b) == yl
+                            for a, b in zip(table[gx], table[gy])])
             vals = y[sel & ok]
             vals = vals[np.isfinite(vals)]
             if len(vals):

@@ -105,7 +105,7 @@ def cluster(scheduler: str | None = None, workers: int | None = None) -> Iterato
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as lc, Client(lc) as client:
         yield client
 
@@ -156,8 +156,9 @@ def _prepare_out(out: Path, p: Plan, fresh: bool) -> Journal:
     if meta.is_file():
         old = json.loads(meta.read_text())
         if old.get("hash") != p.hash:
-            raise SpecError(f"{out}: holds the results of a different sweep (hash {old.get('hash', '?')[:12]}…, "
-                            f"this one {p.hash[:12]}…: spec, FMUs or parameters changed); use another output "
+            raise SpecError(f"{out}: holds the results of a different sweep "
+                            f"(hash {old.get('hash', '?')[:12]}…, this one {p.hash[:12]}…: spec, FMUs "
+                            "or parameters changed); use another output "
                             "folder or --fresh to discard them")
     elif journal.is_file() and journal.stat().st_size:
         raise SpecError(f"{out}: has a {JOURNAL} but no {META}; use another output folder or --fresh")

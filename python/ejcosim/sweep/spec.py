@@ -20,7 +20,8 @@ A spec is a TOML or JSON file (or the same structure as a dict)::
     components = ["ElasticJointRobot"]        # plant only; add "MotionController" for its model too
     elements = [1, 2, 3, 4, 5, 6]             # array elements (default: all), one draw each
     distribution = "uniform"      # uniform | normal | triangular | loguniform
-    relative = 0.15               # ±15 % (uniform/triangular: half-width; normal: sigma; loguniform: x/(1+r)..x(1+r))
+    relative = 0.15               # ±15 % (uniform, triangular: half-width; normal: sigma;
+                                  #        loguniform: from x/(1+r) to x(1+r))
 
     [[variable]]                  # grid: the listed values, crossed with the other grid variables
     name = "enable_TVFB"
@@ -46,13 +47,13 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 __all__ = ["DISTRIBUTIONS", "FIGURES", "SpecError", "SweepSpec", "Variable", "Variant",
            "canonical_hash", "load_spec", "parse_spec"]
@@ -210,7 +211,8 @@ def load_spec(path: str | Path) -> SweepSpec:
     try:
         data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
-        raise SpecError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'}: {e}") from None
+        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
+        raise SpecError(f"{path}: not valid {kind}: {e}") from None
     system = data.get("base", {}).get("system", "closed-loop") if isinstance(data.get("base"), dict) else None
     if isinstance(system, str) and system != "closed-loop" and not Path(system).is_absolute():
         near = path.parent / system
@@ -219,7 +221,8 @@ def load_spec(path: str | Path) -> SweepSpec:
     return parse_spec(data, str(path))
 
 
-def _get(d: Mapping[str, Any], key: str, kinds: type | tuple[type, ...], where: str, default: Any = None) -> Any:
+def _get(d: Mapping[str, Any], key: str, kinds: type | tuple[type, ...], where: str,
+         default: Any = None) -> Any:
     """d[key] checked to be of ``kinds`` (bool is never a number), or default if absent."""
     if key not in d:
         return default
@@ -310,10 +313,12 @@ def _variable(d: Any, where: str) -> Variable:
     if isinstance(comps, str):
         comps = [comps]
     if not isinstance(comps, list) or not comps or not all(isinstance(c, str) for c in comps):
-        raise SpecError(f"{where}.components: expected a list of component names, e.g. [\"ElasticJointRobot\"]")
+        raise SpecError(f"{where}.components: expected a list of component names, "
+                        "e.g. [\"ElasticJointRobot\"]")
     elements = _get(d, "elements", list, where)
     if elements is not None:
-        if not elements or not all(isinstance(e, int) and not isinstance(e, bool) and e >= 1 for e in elements):
+        if not elements or not all(isinstance(e, int) and not isinstance(e, bool) and e >= 1
+                                   for e in elements):
             raise SpecError(f"{where}.elements: expected a list of 1-based element numbers")
         if len(set(elements)) != len(elements):
             raise SpecError(f"{where}.elements: {elements} lists an element twice")

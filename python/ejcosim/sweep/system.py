@@ -144,7 +144,8 @@ def _check_variable(system: System, v: Variable, source: str) -> None:
     where = f"{source}: variable {v.label!r}"
     for comp in v.components:
         if comp not in system.models:
-            raise SpecError(f"{where}: components: no component {comp!r} (components: {', '.join(system.models)})")
+            raise SpecError(f"{where}: components: no component {comp!r} "
+                            f"(components: {', '.join(system.models)})")
         from ..fmu import scalar_names
 
         names = scalar_names(system.models[comp].variables, v.name)
@@ -153,8 +154,10 @@ def _check_variable(system: System, v: Variable, source: str) -> None:
         var = system.models[comp].variables[names[0]]
         if var.causality != "parameter":
             raise SpecError(f"{where}: {comp}.{names[0]} is not a parameter (causality {var.causality})")
-        if v.elements is not None and (len(names) == 1 and names[0] == v.name or max(v.elements) > len(names)):
-            raise SpecError(f"{where}: elements {list(v.elements)}: {comp}.{v.name} has {len(names)} element(s)")
+        scalar = len(names) == 1 and names[0] == v.name
+        if v.elements is not None and (scalar or max(v.elements) > len(names)):
+            raise SpecError(f"{where}: elements {list(v.elements)}: {comp}.{v.name} has "
+                            f"{len(names)} element(s)")
         if (v.random or v.factors is not None) and var.type != "Real":
             raise SpecError(f"{where}: {comp}.{names[0]} is {var.type}: only Real variables take "
                             "distributions or factors (use values)")

@@ -108,13 +108,15 @@ def locate_fmus(system: System, local: dict[str, bytes] | None = None) -> dict[s
                 os.replace(tmp, dst)
             out[comp] = dst
             continue
-        raise SweepTaskError(f"{comp}: FMU {sha[:12]}… is not on worker {socket.gethostname()}: neither shipped "
-                             f"(FMUFiles plugin) nor at the shared path {shared or '(none: bytes mode)'}")
+        raise SweepTaskError(f"{comp}: FMU {sha[:12]}… is not on worker {socket.gethostname()}: "
+                             "neither shipped (FMUFiles plugin) nor at the shared path "
+                             f"{shared or '(none: bytes mode)'}")
     return out
 
 
 def run_variant(system: System, variant_index: int, overrides: dict[str, dict[str, Any]],
-                figures: tuple[str, ...], timing: Any, local: dict[str, bytes] | None = None) -> dict[str, Any]:
+                figures: tuple[str, ...], timing: Any,
+                local: dict[str, bytes] | None = None) -> dict[str, Any]:
     """Run one variant and return its figures of merit (table columns) with ``status`` ("ok" or
     "error"), ``error`` (the message), ``worker`` (where it ran) and ``wall_s`` (its wall time).
 
