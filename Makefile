@@ -96,6 +96,7 @@ test: fmus lint
 bench: fmus ssp
 	$(PY) -m ejcosim.bench
 	$(PY) -m ejcosim.ssp.bench
+	$(PY) -m ejcosim.sweep.bench
 
 # one .ssp per experiment from ssp/*.ssd and ssp/parameters/*.ssv, schema- and FMU-checked
 # (regenerate the sources from the FMUs with: python -m ejcosim.ssp.build generate)

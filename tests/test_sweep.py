@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT, fmu_path
-
 from ejcosim.sweep import SpecError, load_spec, parse_spec, plan, read_table, run_local, run_sweep
 from ejcosim.sweep.figures import COLUMNS
 from ejcosim.sweep.table import Journal

@@ -23,7 +23,7 @@ import numpy as np
 from .figures import COLUMNS, UNITS
 from .table import read_table
 
-__all__ = ["grid_cases", "plot_all", "summary"]
+__all__ = ["distribution", "grid_cases", "plot_all", "summary"]
 
 
 def _plt() -> Any:
@@ -161,6 +161,17 @@ def plot_all(out: str | Path, spec: Any = None) -> list[Path]:
     return files
 
 
+def distribution(out: str | Path, columns: Sequence[str], path: str | Path, title: str | None = None) -> Path:
+    """Histograms of the chosen figure columns per grid case, as one PNG at ``path``."""
+    out = Path(out)
+    plt = _plt()
+    meta, table = _meta(out), read_table(out)
+    cases = np.array(grid_cases(table, _grid_labels(meta)))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return _distribution(table, list(columns), cases, list(dict.fromkeys(cases)), _ok(table),
+                         Path(path).parent, plt, colors, Path(path).name, title)
+
+
 def _numeric(vals: Sequence[Any]) -> bool:
     return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals if v is not None)
 
@@ -208,7 +219,8 @@ def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str
 
 
 def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np.ndarray,
-                  case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str]) -> Path:
+                  case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str],
+                  name: str = "distribution.png", title: str | None = None) -> Path:
     ncol = min(len(figs), 3)
     nrow = math.ceil(len(figs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.0 * nrow), squeeze=False)
@@ -233,9 +245,10 @@ def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np
         ax.legend(fontsize=6)
     for ax in list(axes.flat)[len(figs):]:
         ax.set_visible(False)
-    fig.suptitle("distribution of the figures over the samples", fontsize=10)
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.9, hspace=0.45, wspace=0.25)
-    return _save(fig, d / "distribution.png", plt)
+    fig.suptitle(title or "distribution of the figures over the samples", fontsize=10)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1 if nrow > 1 else 0.16,
+                        top=0.9 if nrow > 1 else 0.84, hspace=0.45, wspace=0.25)
+    return _save(fig, d / name, plt)
 
 
 def _heatmap(table: Mapping[str, Sequence[Any]], f: str, grid: list[str], ok: np.ndarray, d: Path,
