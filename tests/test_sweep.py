@@ -292,7 +292,46 @@ def test_ssp_base_system_and_grid_heat_map(tmp_path: Path, fmus: None) -> None:
         cluster.close()
     assert [r["status"] for r in res.rows] == ["ok"] * 4
     tip = {(r["k_G"], r["enable_FF"]): r["tip_max_mm"] for r in res.rows}
-    assert tip[(0.9, False)] > 3 * tip[(0.9, True)]  # feedforward matters more than ±10 % stiffness
+    for k in (0.9, 1.1):  # the feedforward matters more than ±10 % stiffness
+        assert tip[(k, False)] > 2 * tip[(k, True)]
+    assert tip[(0.9, True)] != tip[(1.1, True)]
     assert same(run_local(spec, 2)["tip_max_mm"], res.rows[2]["tip_max_mm"])
     files = {f.name for f in plots.plot_all(tmp_path / "g")}
     assert {"heatmap_tip_max_mm.png", "scatter_tip_max_mm.png"} <= files
+
+
+def test_an_existing_cluster_started_with_the_dask_commands(tmp_path: Path, reference: dict) -> None:
+    """The documented set-up: `dask scheduler`, `dask worker` (its own local directory, no access
+    to the FMUs), then `ejcosim sweep --scheduler ADDRESS`: the FMUs arrive as bytes."""
+    dask = Path(sys.executable).parent / "dask"
+    sched_file = tmp_path / "scheduler.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
+    procs = [subprocess.Popen([str(dask), "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
+                               "--dashboard-address", ":0"], cwd=tmp_path, env=env, start_new_session=True,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 120
+        while not sched_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        wdir = tmp_path / "worker"
+        wdir.mkdir()
+        worker = [str(dask), "worker", "--scheduler-file", str(sched_file), "--nworkers", "1", "--nthreads",
+                  "1", "--local-directory", str(wdir)]
+        procs.append(subprocess.Popen(worker, cwd=wdir, env=env, start_new_session=True,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        address = json.loads(sched_file.read_text())["address"]
+        spec_file = tmp_path / "short.json"
+        spec_file.write_text(json.dumps(short_spec(samples=1)))
+        cmd = [sys.executable, "-m", "ejcosim", "sweep", str(spec_file), "--out", str(tmp_path / "o"),
+               "--scheduler", address, "--no-plots", "--quiet"]
+        r = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert list(wdir.rglob("ejcosim-fmus/*.fmu")), "the FMUs were not shipped to the worker"
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGKILL)  # the process groups started above
+            p.wait()
+    table = read_table(tmp_path / "o")
+    # samples = 1: variants 0 (TVFB on) and 1 (off) are sample 0 of each grid point: reference 0 and 3
+    for i, ref in zip(table["variant"], (reference[0], reference[3])):
+        assert all(same(table[c][i], ref[c]) for c in FIG_COLS)

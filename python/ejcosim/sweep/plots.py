@@ -221,9 +221,9 @@ def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str
 def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np.ndarray,
                   case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str],
                   name: str = "distribution.png", title: str | None = None) -> Path:
-    ncol = min(len(figs), 3)
+    ncol = 2 if len(figs) == 4 else min(len(figs), 3)
     nrow = math.ceil(len(figs) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.0 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.8 * ncol, 3.2 * nrow), squeeze=False)
     for ax, f in zip(axes.flat, figs):
         y = np.array(table[f], dtype=float)
         fin = y[ok & np.isfinite(y)]
