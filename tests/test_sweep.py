@@ -152,7 +152,8 @@ def test_sweep_on_two_workers_is_bit_identical_to_a_local_run(tmp_path: Path, re
     spec = parse_spec(short_spec(), "short")
     cluster, client = local_cluster(2)
     try:
-        res = run_sweep(spec, tmp_path / "s", client=client, progress=False)
+        # FMUs by shared path here (the other tests ship them as bytes)
+        res = run_sweep(spec, tmp_path / "s", client=client, progress=False, transfer="path")
         assert res.total == res.computed == 6 and res.reused == 0
         workers = {r["worker"] for r in res.rows}
         assert workers <= set(client.scheduler_info()["workers"])
