@@ -28,8 +28,8 @@ A spec is a TOML or JSON file (or the same structure as a dict)::
     components = ["MotionController"]
     values = [true, false]        # or factors = [0.8, 1.0, 1.2] (× nominal), or range = [lo, hi] + steps = n
 
-A random variable may give ``low``/``high`` (absolute, uniform/triangular/loguniform) or ``sigma``
-(absolute, normal) instead of ``relative``; ``common = true`` draws one relative factor for all
+A random variable may give ``low``/``high`` (absolute, uniform/triangular/loguniform) or ``mean``
+and ``sigma`` (absolute, normal) instead of ``relative``; ``common = true`` draws one relative factor for all
 its elements instead of one per element. Relative draws are factors: each component gets its own
 nominal value times the same factor (the same value when the nominals agree, as by default);
 absolute draws set the same value on every listed component.
@@ -85,6 +85,7 @@ class Variable:
     common: bool = False  #: random: one factor for all elements
     values: tuple[Any, ...] | None = None  #: grid: absolute values (a list value = the whole array)
     factors: tuple[float, ...] | None = None  #: grid: factors on the nominal value
+    mean: float | None = None  #: random, absolute normal: mean (unit of the FMU variable)
 
     @property
     def random(self) -> bool:
@@ -182,9 +183,7 @@ def _sample(rng: np.random.Generator, v: Variable, n: int) -> np.ndarray:
         lo, hi = (1 - r, 1 + r) if r is not None else (v.low, v.high)
         return rng.uniform(lo, hi, n)
     if v.distribution == "normal":
-        return rng.normal(1.0, r, n) if r is not None else rng.normal(0.5 * (v.low + v.high)
-                                                                       if v.low is not None else 0.0,
-                                                                       v.sigma, n)
+        return rng.normal(1.0, r, n) if r is not None else rng.normal(v.mean, v.sigma, n)
     if v.distribution == "triangular":
         lo, hi = (1 - r, 1 + r) if r is not None else (v.low, v.high)
         return rng.triangular(lo, 0.5 * (lo + hi), hi, n)
@@ -302,7 +301,7 @@ def _variable(d: Any, where: str) -> Variable:
     if not isinstance(d, dict):
         raise SpecError(f"{where}: expected a table")
     known = {"name", "label", "components", "component", "elements", "distribution", "relative", "low",
-             "high", "sigma", "common", "values", "factors", "range", "steps", "relative_range"}
+             "high", "sigma", "mean", "common", "values", "factors", "range", "steps", "relative_range"}
     for k in d:
         if k not in known:
             raise SpecError(f"{where}.{k}: unknown field (fields: {', '.join(sorted(known))})")
@@ -335,15 +334,15 @@ def _variable(d: Any, where: str) -> Variable:
         low = _get(d, "low", (int, float), where)
         high = _get(d, "high", (int, float), where)
         sigma = _get(d, "sigma", (int, float), where)
+        mean = _get(d, "mean", (int, float), where)
         if rel is not None:
-            if low is not None or high is not None or sigma is not None:
-                raise SpecError(f"{where}: relative excludes low/high/sigma")
+            if low is not None or high is not None or sigma is not None or mean is not None:
+                raise SpecError(f"{where}: relative excludes low/high/mean/sigma")
             if not 0 < rel < (10 if dist in ("normal", "loguniform") else 1):
                 raise SpecError(f"{where}.relative: {rel} must be a fraction > 0 (and < 1 for {dist})")
         elif dist == "normal":
-            if sigma is None or not sigma > 0:
-                raise SpecError(f"{where}: a normal distribution needs relative or sigma > 0 (and low/high "
-                                "for the mean, optional)")
+            if sigma is None or not sigma > 0 or mean is None or low is not None or high is not None:
+                raise SpecError(f"{where}: a normal distribution needs relative, or mean and sigma > 0")
         else:
             if low is None or high is None or not high > low:
                 raise SpecError(f"{where}: {dist} needs relative, or low < high")
@@ -354,7 +353,8 @@ def _variable(d: Any, where: str) -> Variable:
         return Variable(name, tuple(comps), label, tuple(elements) if elements else None, dist,
                         float(rel) if rel is not None else None,
                         float(low) if low is not None else None, float(high) if high is not None else None,
-                        float(sigma) if sigma is not None else None, common)
+                        float(sigma) if sigma is not None else None, common,
+                        mean=float(mean) if mean is not None else None)
     if len(grid_keys) != 1:
         raise SpecError(f"{where}: give a distribution (random), or one of values, factors, range (grid)")
     key = grid_keys[0]

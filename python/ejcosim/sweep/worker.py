@@ -135,10 +135,14 @@ def run_variant(system: System, variant_index: int, overrides: dict[str, dict[st
         master = Master(fmus, system.connections, order=system.order, step=system.step,
                         algorithm=system.algorithm)
         result = master.run(system.stop_time, params, outputs_for(figures), start_time=system.start_time)
-        out.update(compute(Run(str(variant_index), params, result), figures, timing))
-        out["status"], out["error"] = "ok", ""
     except (MasterError, ValueError) as e:
         out["status"], out["error"] = "error", str(e)
+    else:
+        try:
+            out.update(compute(Run(str(variant_index), params, result), figures, timing))
+            out["status"], out["error"] = "ok", ""
+        except Exception as e:  # noqa: BLE001 - a figure undefined for this run: recorded, not retried
+            out["status"], out["error"] = "error", f"figures of merit: {type(e).__name__}: {e}"
     out["worker"] = _worker_name()
     out["wall_s"] = time.perf_counter() - w0
     return out
