@@ -4,8 +4,9 @@ Each measurement starts a fresh ``LocalCluster`` of single-threaded worker proce
 package on every worker (so that one-off imports are not counted), then times
 :func:`~ejcosim.sweep.run_sweep` from the first submission to the last recorded result (a fresh
 output folder: nothing is reused). Prints variants per second for each worker count and their
-ratio, with the load average before and after: on a shared machine other processes take cores
-and the ratio falls below what the hardware gives.
+ratio, with the load average and the CPU time the worker processes actually got (cores used =
+their CPU seconds / wall seconds; CPU seconds per variant show the work itself): on a shared
+machine other processes take cores and the ratio falls below what the hardware gives.
 
     python -m ejcosim.sweep.bench [--variants 40] [--repeat 1] [--workers 1,2]
 """
@@ -37,8 +38,16 @@ def _warm() -> None:
     import ejcosim.sweep.worker  # noqa: F401
 
 
-def throughput(workers: int, variants: int = 40) -> tuple[float, float]:
-    """(variants per second, seconds) of one sweep on a fresh LocalCluster of ``workers``."""
+def _cpu(pids: list[int]) -> float:
+    """CPU time (user + system, s) used so far by the processes ``pids``."""
+    import psutil
+
+    return sum(sum(psutil.Process(p).cpu_times()[:2]) for p in pids)
+
+
+def throughput(workers: int, variants: int = 40) -> tuple[float, float, float]:
+    """(variants per second, seconds, worker CPU seconds) of one sweep on a fresh LocalCluster
+    of ``workers``."""
     from distributed import Client, LocalCluster
 
     spec = bench_spec(variants)
@@ -47,13 +56,16 @@ def throughput(workers: int, variants: int = 40) -> tuple[float, float]:
             tempfile.TemporaryDirectory(prefix="ejcosim_bench_") as tmp:
         client.wait_for_workers(workers)
         client.run(_warm)
+        pids = list(client.run(os.getpid).values())
+        cpu0 = _cpu(pids)
         t = time.perf_counter()
         res = run_sweep(spec, Path(tmp) / "out", client=client, progress=False)
         wall = time.perf_counter() - t
+        cpu = _cpu(pids) - cpu0
         bad = [r for r in res.rows if r["status"] != "ok"]
         if bad:
             raise RuntimeError(f"bench variant {bad[0]['variant']} failed: {bad[0]['error']}")
-    return variants / wall, wall
+    return variants / wall, wall, cpu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,10 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     best: dict[int, float] = {}
     for _ in range(a.repeat):
         for n in counts:
-            rate, wall = throughput(n, a.variants)
+            rate, wall, cpu = throughput(n, a.variants)
             best[n] = max(best.get(n, 0.0), rate)
-            print(f"  {n} worker(s): {wall:6.1f} s, {rate:5.2f} variants/s "
-                  f"(load average {os.getloadavg()[0]:.2f})", flush=True)
+            print(f"  {n} worker(s): {wall:6.1f} s, {rate:5.2f} variants/s; the workers got "
+                  f"{cpu / wall:4.2f} cores of {n} ({cpu / a.variants:4.2f} CPU s per variant; load average "
+                  f"{os.getloadavg()[0]:.2f})", flush=True)
     if len(counts) > 1:
         print(f"  {counts[-1]} vs {counts[0]} worker(s): {best[counts[-1]] / best[counts[0]]:.2f}x "
               "(acceptance >= 1.7x for 2 vs 1; a load average above the core count means other "

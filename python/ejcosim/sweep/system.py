@@ -119,6 +119,9 @@ def resolve_system(spec: SweepSpec, fmu_dir: str | Path | None = None) -> System
                     base, {shas[n]: b for n, b in blobs_by_comp.items()}, models)
     for v in spec.variables:
         _check_variable(system, v, spec.source)
+    if spec.experiment == "cp" and TG in models and system.nominal(TG, "mode") != 2:
+        raise SpecError(f"{spec.source}: base.experiment 'cp' needs the {TG} in CP mode (mode = 2) and the "
+                        "plant at the path's start posture: use system = \"ssp/CP.ssp\" (make ssp)")
     stop = spec.stop_time
     if stop is None:
         if spec.experiment == "ptp":
