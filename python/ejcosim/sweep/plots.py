@@ -23,7 +23,7 @@ import numpy as np
 from .figures import COLUMNS, UNITS
 from .table import read_table
 
-__all__ = ["distribution", "grid_cases", "plot_all", "summary"]
+__all__ = ["distribution", "grid_cases", "plot_all", "summary", "tornado"]
 
 
 def _plt() -> Any:
@@ -161,6 +161,17 @@ def plot_all(out: str | Path, spec: Any = None) -> list[Path]:
     return files
 
 
+def tornado(out: str | Path, columns: Sequence[str], path: str | Path) -> Path:
+    """The tornado plot of the chosen figure columns against the random variables, at ``path``."""
+    out = Path(out)
+    plt = _plt()
+    meta, table = _meta(out), read_table(out)
+    cases = np.array(grid_cases(table, _grid_labels(meta)))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return _tornado(table, list(columns), _random_columns(meta), cases, list(dict.fromkeys(cases)),
+                    _ok(table), Path(path).parent, plt, colors, Path(path).name)
+
+
 def distribution(out: str | Path, columns: Sequence[str], path: str | Path, title: str | None = None) -> Path:
     """Histograms of the chosen figure columns per grid case, as one PNG at ``path``."""
     out = Path(out)
@@ -183,10 +194,11 @@ def _save(fig: Any, path: Path, plt: Any) -> Path:
 
 
 def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str], cases: np.ndarray,
-             case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str]) -> Path:
+             case_list: list[str], ok: np.ndarray, d: Path, plt: Any, colors: list[str],
+             name: str = "tornado.png") -> Path:
     from scipy.stats import spearmanr
 
-    ncol = min(len(figs), 3)
+    ncol = 2 if len(figs) == 4 else min(len(figs), 3)
     nrow = math.ceil(len(figs) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 0.28 * len(rand) * nrow + 1.2 * nrow),
                              squeeze=False)
@@ -197,7 +209,7 @@ def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str
             sel = (cases == case) & ok & np.isfinite(y)
             for j, xc in enumerate(rand):
                 x = np.array(table[xc], dtype=float)[sel]
-                rho[k, j] = spearmanr(x, y[sel]).statistic if sel.sum() > 2 and np.ptp(y[sel]) > 0 else 0.0
+                rho[k, j] = spearmanr(x, y[sel]).statistic if sel.sum() >= 8 and np.ptp(y[sel]) > 0 else 0.0
         order = np.argsort(np.abs(rho).max(axis=0))
         hgt = 0.8 / len(case_list)
         for k, case in enumerate(case_list):
@@ -215,7 +227,7 @@ def _tornado(table: Mapping[str, Sequence[Any]], figs: list[str], rand: list[str
         axes.flat[0].legend(fontsize=7)
     fig.suptitle("tornado: rank correlation of each figure with each variable", fontsize=10)
     fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.9, hspace=0.5, wspace=0.45)
-    return _save(fig, d / "tornado.png", plt)
+    return _save(fig, d / name, plt)
 
 
 def _distribution(table: Mapping[str, Sequence[Any]], figs: list[str], cases: np.ndarray,
