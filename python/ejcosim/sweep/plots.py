@@ -149,8 +149,8 @@ def plot_all(out: str | Path, spec: Any = None) -> list[Path]:
         if len(case_list) > 1:
             axes.flat[0].legend(fontsize=7)
         fig.suptitle(f"{f} against each variable ({int(ok.sum())} runs)", fontsize=10)
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12 / nrow, top=1 - 0.12 / nrow, hspace=0.45,
-                            wspace=0.1)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.7 / (2.6 * nrow), top=1 - 0.4 / (2.6 * nrow),
+                            hspace=0.5, wspace=0.1)
         files.append(_save(fig, d / f"scatter_{f}.png", plt))
     if rand and figs:
         files.append(_tornado(table, figs, rand, cases, case_list, ok, d, plt, colors))

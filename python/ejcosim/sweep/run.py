@@ -17,6 +17,7 @@ import contextlib
 import json
 import logging
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -153,6 +154,7 @@ def _prepare_out(out: Path, p: Plan, fresh: bool) -> Journal:
     if fresh:
         for f in (meta, journal, out / "results.parquet", out / "results.csv"):
             f.unlink(missing_ok=True)
+        shutil.rmtree(out / "plots", ignore_errors=True)
     if meta.is_file():
         old = json.loads(meta.read_text())
         if old.get("hash") != p.hash:
