@@ -131,16 +131,15 @@ def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
         _assert_identical(ecos, run_libcosim(path, outputs=GROUPS), "Ecos vs libcosim")
     elif IN_CI:
         pytest.fail(libcosim_missing())
-    ssp = read_ssp(path)
-    plant = dict(ssp_parameters(ssp, check_ssp(ssp))["ElasticJointRobot"])
-    q0 = [plant.get(f"q0[{i}]", [0, math.pi / 2, 0, 0, 0, 0][i - 1]) for i in range(1, 7)]
     from ejcosim import experiments as ex
 
-    n_G = ex.defaults("ElasticJointRobot")
+    ssp = read_ssp(path)
+    plant = {**ex.defaults("ElasticJointRobot"), **ssp_parameters(ssp, check_ssp(ssp))["ElasticJointRobot"]}
+    q0 = [plant[f"q0[{i}]"] for i in range(1, 7)]
     th0 = [ecos[f"ElasticJointRobot.theta_M[{i}]"][0] for i in range(1, 7)]
-    assert th0 == [q / n_G[f"n_G[{i}]"] for i, q in enumerate(q0, start=1)]  # the archive's start posture
-    if experiment == "CP":
-        assert abs(q0[0] - (-0.1798535)) < 1e-7  # the square's P1, not the PTP start
+    assert th0 == [q / plant[f"n_G[{i}]"] for i, q in enumerate(q0, start=1)]  # the archive's start posture
+    assert (abs(q0[0] - (-0.1798535)) < 1e-7) == (experiment == "CP")  # CP: the square's P1
+    assert (q0[1] == math.pi / 2) == (experiment == "PTP")  # PTP: q_A
 
 
 def test_ecos_would_drop_bindings_of_other_names(packed: dict[str, Path], tmp_path: Path) -> None:
