@@ -134,6 +134,7 @@ def test_feedforward_cuts_ptp_tip_error(ptp) -> None:
     assert ptp["neither"].metrics["max_mm"] >= 5 * ptp["FF only"].metrics["max_mm"]
 
 
+@pytest.mark.slow
 def test_feedforward_cuts_cp_tracking_error() -> None:
     """CP: the feedforward removes the servo lag (distance to the reference point, ≥ 5×); the
     distance to the path is set by the gravity sag and the gear deflection under acceleration,

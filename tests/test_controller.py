@@ -445,6 +445,7 @@ def _observer_errors(log) -> tuple[float, float]:
     return rms(err[move]) / rms(wL[:-1][move]), rms(err[dwell]) / rms(wL[:-1][dwell])
 
 
+@pytest.mark.slow
 def test_observer_tracks_the_plants_link_velocity(move_runs) -> None:
     """SPEC 10: with a perfect model the observer's link velocity is within 1 % RMS during the
     move (measured ≈ 0.17 %); in the dwell the residual ringing is tracked to a few %."""

@@ -46,6 +46,7 @@ def _rms_diff(a: np.ndarray, b: np.ndarray, group: str) -> float:
 # ------------------------------------------------------------------------------ libcosim
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("experiment", ["PTP", "CP"])
 def test_libcosim_runs_the_ssp_like_the_fmpy_master_in_jacobi_mode(experiment: str,
                                                                    packed: dict[str, Path]) -> None:
@@ -108,6 +109,7 @@ def test_fmus_document_their_build_flags() -> None:
         assert f"-o binaries/linux64/{model}.so" in note
 
 
+@pytest.mark.slow
 def test_rebuild_from_sources_is_bit_identical(tmp_path: Path) -> None:
     """Each FMU rebuilt from its own sources/ with only cc and the FMI headers (flags from its
     build note) runs the closed loop to exactly the same numbers."""

@@ -54,6 +54,7 @@ def test_only_fmi2_symbols_exported(model: str) -> None:
     assert "fmi2DoStep" in syms and "fmi2DeSerializeFMUstate" in syms
 
 
+@pytest.mark.slow
 def test_no_writable_global_data(model: str, tmp_path: Path) -> None:
     """No global or static mutable state: no object file has a .data or .bss section of its own."""
     for src in _driver_sources(model):
@@ -278,6 +279,7 @@ def _driver_sources(model: str) -> list[Path]:
             *sorted((ROOT / "fmu_src" / model).glob("*.c"))]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 def test_sanitizers_clean(model: str, tmp_path: Path) -> None:
     """The generic C driver, linked with the FMU's sources under ASan + UBSan, reports nothing."""

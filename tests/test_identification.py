@@ -63,6 +63,7 @@ def sagged() -> np.ndarray:
 # ----------------------------------------------------------------------------- logs
 
 
+@pytest.mark.slow
 def test_csv_logs_round_trip_exactly(logs_dir) -> None:
     folder, logs, _ = logs_dir
     back = data.read_logs(folder)
@@ -104,6 +105,7 @@ def test_arx_fit_is_exact_on_arx_data() -> None:
     assert np.allclose(m.a, a, atol=1e-10) and np.allclose(m.b, b, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_step1_finds_each_joints_resonances_within_3_percent(result: pipeline.Result, sagged) -> None:
     """Acceptance: f_Z and f_P of each tested joint within 3 % of the plant's linearisation, with the
     default noise (17-bit encoder, 2e-5 rad)."""
@@ -148,6 +150,7 @@ def test_regressor_matches_pinocchio_and_the_truth() -> None:
     assert np.max(np.abs(w @ th - tau.reshape(-1))) <= 1e-10 * np.max(np.abs(tau))
 
 
+@pytest.mark.slow
 def test_excitation_design_respects_its_limits(logs_dir) -> None:
     from ejcosim.model.geometry import JOINT_LIMITS, forward_kinematics
 
@@ -165,6 +168,7 @@ def test_excitation_design_respects_its_limits(logs_dir) -> None:
     assert d.cond < 0.1 * d.cond_start and d.cond < 15
 
 
+@pytest.mark.slow
 def test_step2_recovers_well_excited_and_friction_parameters(result: pipeline.Result) -> None:
     """Acceptance: the well-excited base parameters and the 12 friction parameters within 5 %."""
     rr = result.rigid
@@ -188,6 +192,7 @@ def test_step2_recovers_well_excited_and_friction_parameters(result: pipeline.Re
 # ----------------------------------------------------------------------------- step 3
 
 
+@pytest.mark.slow
 def test_step3_two_inertia_formulas(result: pipeline.Result) -> None:
     ip = result.initial_paper
     n = ip.params.array("n_G")
@@ -207,6 +212,7 @@ def test_step3_two_inertia_formulas(result: pipeline.Result) -> None:
 # ----------------------------------------------------------------------------- step 4
 
 
+@pytest.mark.slow
 def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> None:
     """The step-4 simulator with the true parameters against the FMU's velocity step (noisy
     encoder there): within the measurement noise."""
@@ -221,6 +227,7 @@ def test_simulator_reproduces_the_fmu_closed_loop(result: pipeline.Result) -> No
     assert rel < 0.01 and du.max() < 0.05
 
 
+@pytest.mark.slow
 def test_sensitivities_match_finite_differences() -> None:
     setup = sm.Setup(
         TRUTH.pi_vector(),
@@ -246,6 +253,7 @@ def test_sensitivities_match_finite_differences() -> None:
         assert np.max(np.abs(fd - dy[:, :, k])) <= 1e-2 * np.max(np.abs(dy[:, :, k])), sm.P_NAMES[k]
 
 
+@pytest.mark.slow
 def test_compiled_and_interpreted_simulators_agree(result: pipeline.Result) -> None:
     lg = result.logs["step_joint1"]
     setup = elastic.setup_from(result.start, lg)
@@ -260,6 +268,7 @@ def test_compiled_and_interpreted_simulators_agree(result: pipeline.Result) -> N
     assert np.allclose(a[0], b[0], rtol=1e-9, atol=1e-9) and np.allclose(a[1], b[1], rtol=1e-7, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_step4_identifies_the_physical_parameters(result: pipeline.Result) -> None:
     """Acceptance: the identifiable parameters within 10 %, M_L positive definite over the workspace,
     the cost decreased; and the wall time."""
@@ -287,6 +296,7 @@ def test_step4_identifies_the_physical_parameters(result: pipeline.Result) -> No
     assert not ident[sm.P_NAMES.index("d_M[4]")]
 
 
+@pytest.mark.slow
 def test_identified_set_on_the_fmus(result: pipeline.Result, tmp_path) -> None:
     """Acceptance: the identified model's closed-loop steps match the real robot's to ≤ 2 % RMS of
     θ̇_M (here joints 1 and 2, fitted and at another posture), the plant FMU accepts the written set,

@@ -182,6 +182,7 @@ def ringing() -> dict[str, float]:
     }
 
 
+@pytest.mark.slow
 def test_ringing_after_motor_stop_is_converged(ringing) -> None:
     print("\nlink ringing RMS after the motor stops (rad):")
     for k, v in ringing.items():
@@ -294,6 +295,7 @@ def test_encoder_quantisation(plant_path) -> None:
         assert np.all(np.abs(th - f.get("q0") / f.get("n_G")) < res)
 
 
+@pytest.mark.slow
 def test_resonances_at_identification_posture(plant_path) -> None:
     """The linearised FMU's six FRF frequencies vs the paper's (all within 5 %), and the FMU's
     own simulated FRF peaks at the linearised resonances."""

@@ -19,7 +19,10 @@ from conftest import ROOT
 #: What is scanned, relative to the root.
 SCANNED = ("python", "tests", "ssp", ".ci", "Makefile", "pyproject.toml")
 
-#: (reason, pattern). The patterns are written so that this file does not match itself.
+#: This file: it names the forbidden references to test the scan, so the scan leaves it out.
+SELF = Path(__file__).resolve().relative_to(ROOT)
+
+#: (reason, pattern).
 FORBIDDEN: tuple[tuple[str, re.Pattern[str]], ...] = (
     ("the sibling folder ../shared", re.compile(r"\.\.[/\\]shared\b")),
     ("a path above the repository root", re.compile(r"\b(?:ROOT|root|checkout_root\(\))\.parent\b")),
@@ -62,6 +65,8 @@ def test_no_tracked_file_refers_outside_the_repository() -> None:
     assert any(f.parts[0] == "python" for f in files) and Path("Makefile") in files
     found = []
     for rel in files:
+        if rel == SELF:
+            continue
         try:
             text = (ROOT / rel).read_text(encoding="utf-8")
         except UnicodeDecodeError:

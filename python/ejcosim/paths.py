@@ -5,7 +5,7 @@ environment variable, then the source checkout the package runs from (if it runs
 
 - built FMUs (``*.fmu``): ``fmu_dir(path)``, ``$EJCOSIM_FMU_DIR``, ``<checkout>/fmus``;
 - SSP sources (``*.ssd``, ``parameters/*.ssv``): ``ssp_dir(path)``, ``$EJCOSIM_SSP_DIR``,
-  ``<checkout>/ssp``;
+  ``<checkout>/ssp``; one parameter set: ``parameter_set(name)``;
 - caches (compiled simulators, …): ``cache_dir(path)``, ``$EJCOSIM_CACHE_DIR``,
   ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim`` (never the checkout);
 - the paper's transcribed tables and test vectors (``tv800_params.json``, …):
