@@ -270,6 +270,35 @@ def _pi_with(pi: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
+def raise_zz(pi: np.ndarray, p: np.ndarray, cons: Consistency, margin: float,
+             max_steps: int = 50) -> tuple[np.ndarray, float]:
+    """Raise single ZZ terms of p, each step the one that lifts the smallest eigenvalue of M_L most
+    at its worst posture (M_L is affine in each ZZ_j, adding ZZ_j a_j a_jᵀ), by what that posture
+    needs (×1.2), until M_L is positive definite with ``margin`` on the posture set; returns (p,
+    smallest eigenvalue). Unlike :func:`make_consistent` it leaves the ZZ terms that are not in
+    the way untouched (a poorly excited ZZR4 does not double ZZR1)."""
+    mass = symbolic.functions()["mass"]
+    q = p.copy()
+    lam, qw = cons.min_eig(_pi_with(pi, q))
+    for _ in range(max_steps):
+        if lam >= margin:
+            break
+        m0 = np.asarray(mass(qw, _pi_with(pi, q)))
+        w, v = np.linalg.eigh(m0)
+        gains = []
+        for k in range(6):
+            e = np.zeros_like(q)
+            e[k] = 1.0
+            dm = np.asarray(mass(qw, _pi_with(pi, q + e))) - m0
+            gains.append(float(v[:, 0] @ dm @ v[:, 0]))
+        k = int(np.argmax(gains))
+        if gains[k] <= 0:
+            raise ValueError("no ZZ term raises the smallest eigenvalue of M_L")
+        q[k] += 1.2 * (margin - w[0]) / gains[k]
+        lam, qw = cons.min_eig(_pi_with(pi, q))
+    return q, lam
+
+
 def make_consistent(
     pi: np.ndarray, p: np.ndarray, cons: Consistency, margin: float
 ) -> tuple[np.ndarray, float]:

@@ -45,7 +45,7 @@ class JointFrequencies:
     source: list[str] = field(default_factory=list)
 
 
-def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.03) -> JointFrequencies:
+def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05) -> JointFrequencies:
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already

@@ -201,8 +201,8 @@ def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str]
                 margin: float = 2e-4) -> initial.InitialResult:
     """Step 3's set with M_L positive definite at the step-1 posture, which the frequency
     refinement's linearisation needs: if step 2's link model is indefinite there (a poorly
-    excited ZZ term), its ZZ terms are raised as step 4 raises an infeasible start
-    (:func:`.elastic.make_consistent`, over the workspace postures)."""
+    excited ZZ term, e.g. ZZR4 beside IA4), the ZZ terms it needs are raised, each by the least
+    amount (:func:`.elastic.raise_zz`, over the workspace postures)."""
     from dataclasses import replace as dc_replace
 
     from ..model.linear import link_matrices
@@ -211,9 +211,9 @@ def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str]
     if np.linalg.eigvalsh(link_matrices(p.pi_vector(), q1)[0])[0] > 0:
         return init
     cons = elastic.Consistency()
-    pv, lam = elastic.make_consistent(p.pi_vector(), elastic.p_vector(p), cons, margin)
+    pv, lam = elastic.raise_zz(p.pi_vector(), elastic.p_vector(p), cons, margin)
     say(f"step 3: M_L of step 2's link model not positive definite at the step-1 posture: ZZ terms raised "
-        f"(smallest eigenvalue over the workspace {lam:.3g} kg m²)")
+        f"where M_L needs it (smallest eigenvalue over the workspace {lam:.3g} kg m²)")
     return dc_replace(init, params=elastic.with_p(p, pv, p.name, p.description))
 
 
