@@ -23,13 +23,13 @@ NOMINAL = read_ssv(PARAMS / "TV800_nominal.ssv")
 
 @pytest.fixture(scope="module")
 def variant() -> perturb.Variant:
-    return perturb.perturb_robot(1, NOMINAL, PARAMS / "TV800_nominal.md")
+    return perturb.perturb_robot(2, NOMINAL, PARAMS / "TV800_nominal.md")
 
 
 def test_variant_is_seeded_consistent_and_changed_enough(variant) -> None:
-    again = perturb.perturb_robot(1, NOMINAL, PARAMS / "TV800_nominal.md")
+    again = perturb.perturb_robot(2, NOMINAL, PARAMS / "TV800_nominal.md")
     assert again.params.pi == variant.params.pi and again.params.k_G == variant.params.k_G
-    other = perturb.perturb_robot(2, NOMINAL, PARAMS / "TV800_nominal.md")
+    other = perturb.perturb_robot(3, NOMINAL, PARAMS / "TV800_nominal.md")
     assert other.params.pi != variant.params.pi
     for f in perturb.JOINT_FIELDS:  # every joint's k_G, d_M, d_L, d_G, f_M changed by 10-40 %
         r = np.abs(variant.params.array(f) / NOMINAL.array(f) - 1)
@@ -80,13 +80,13 @@ def test_simulator_starts_where_the_mismatched_robot_starts(variant) -> None:
 
 def test_variant_identified_end_to_end(variant, tmp_path) -> None:
     """One variant, --quick settings, the unchanged controller: every check the CLI prints holds."""
-    path = perturb.write_variant(variant, tmp_path / "robot1.ssv")[0]
+    path = perturb.write_variant(variant, tmp_path / "robot2.ssv")[0]
     a = cli.add_arguments(__import__("argparse").ArgumentParser()).parse_args(
         ["--quick", "--robot", str(path), "--out", str(tmp_path / "id"), "--quiet"])
     cfg = cli.config_from(a)
     res = pipeline.run(cfg)
     chk = report.write_report(res, tmp_path / "id", truth=variant.params)
-    print(f"\nvariant 1 (quick): step 1 {chk.step1_max_dev:.2f} %, step 2 {chk.step2_well_max_err:.2f} / "
+    print(f"\nvariant 2 (quick): step 1 {chk.step1_max_dev:.2f} %, step 2 {chk.step2_well_max_err:.2f} / "
           f"{chk.step2_friction_max_err:.2f} %, step 4 {chk.step4_identifiable_max_err:.2f} %, steps "
           f"{100 * chk.step4_fit_rms:.3f} / {100 * chk.step4_cross_rms:.3f} %, TVFB "
           f"{chk.tvfb_identified_db:+.2f} vs {chk.tvfb_true_db:+.2f} dB; total {res.timings['total']:.1f} s")
