@@ -102,6 +102,16 @@ def initial_parameters(
     m_ii = np.diag(m_rigid) + ia
     wz = 2 * np.pi * fr.f_Z
     j_m = ia.copy()
+    pi_link = dict(pi)
+    # joints 3-6: J_M = IA from step 2, unless step 2 split IA_i and the link's ZZ_i non-physically
+    # (ZZ_i <= 0: the two act almost alike in the excitation, only their sum is well determined);
+    # then the sum is split by the measured f_Z, f_P as for joints 1 and 2
+    for i in range(2, NJ):
+        zz = ZZ_NAMES[i]
+        if pi_link[zz] <= 0 and np.isfinite(fr.f_P[i]) and np.isfinite(fr.f_Z[i]):
+            j_m[i] = m_ii[i] * (fr.f_Z[i] / fr.f_P[i]) ** 2
+            pi_link[zz] += ia[i] - j_m[i]
+            fr.source[i] += f"; J_M from f_Z/f_P (step 2's {zz} <= 0)"
     for i in (0, 1):
         if np.isfinite(fr.f_P[i]):
             j_m[i] = m_ii[i] * (fr.f_Z[i] / fr.f_P[i]) ** 2
@@ -116,7 +126,6 @@ def initial_parameters(
             raise ValueError(f"joint(s) {joints}: step 1 found no anti-resonance "
                              "and the drive data give no k_G")
         k_g = np.where(unseen, np.asarray(k_G_given, float), k_g)
-    pi_link = dict(pi)
     pi_link["ZZR1"] -= j_m[0]
     pi_link["ZZR2"] -= j_m[1]
     fv = np.array([rigid.value[f"FV{i}"] for i in range(1, 7)])
@@ -200,7 +209,7 @@ def refine_frequencies(
     p0 = init.params
     zeros, poles = measured_frequencies(frfs)
     joints = [j for j in sorted(poles) if poles[j]]
-    seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1] == "step 1"]
+    seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1].startswith("step 1")]
     free_k = [j - 1 for j in seen]
 
     def unpack(x: np.ndarray) -> PlantParameters:

@@ -481,7 +481,7 @@ def section_step4(res: Result, ev: Evaluation, out: Path) -> list[str]:
         "Levenberg–Marquardt "
         "on the exact Jacobian by forward sensitivities through the CasADi closed-loop simulator (the FMUs' "
         "generated robot model, stick–slip friction decided per sample), z = log p, weak prior N(0, 1) on z, "
-        "M_L kept positive definite on 4875 postures.",
+        f"M_L kept positive definite on {len(elastic.workspace_postures())} postures.",
         "",
         f"E_V: {r4.cost0:.5g} → **{r4.cost:.5g}** in {r4.iterations} iterations ({r4.n_sens} "
         "simulations with "
