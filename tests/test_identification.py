@@ -193,7 +193,10 @@ def test_step3_two_inertia_formulas(result: pipeline.Result) -> None:
     ip = result.initial_paper
     n = ip.params.array("n_G")
     assert np.allclose(ip.J_M + ip.J_L, ip.M_ii)
-    assert np.allclose(ip.params.array("k_G"), (2 * np.pi * ip.freqs.f_Z) ** 2 * ip.J_L)
+    seen = np.isfinite(ip.freqs.f_Z)
+    assert np.allclose(ip.params.array("k_G")[seen], ((2 * np.pi * ip.freqs.f_Z) ** 2 * ip.J_L)[seen])
+    # joint 6's gear mode is not seen: its k_G is the drive data's (given), no frequency assumed
+    assert not seen[5] and ip.params.array("k_G")[5] == acquire.Drive.paper().k_G[5]
     assert np.allclose(ip.J_M[:2], ip.M_ii[:2] * (ip.freqs.f_Z[:2] / ip.freqs.f_P[:2]) ** 2)
     fv = np.array([result.rigid.value[f"FV{i}"] for i in range(1, 7)])
     for f in ("d_L", "d_G"):
