@@ -74,7 +74,8 @@ static const char *phase_name(FMUPhase p)
 #define FMU_BEGIN(func, mask)                                                                 \
     FMUInstance *inst = (FMUInstance *)c;                                                     \
     if (!inst) return fmi2Error;                                                              \
-    fmu_log(inst, FMU_LOG_CALLS, "%s", #func);                                               \
+    if (inst->log_mask & (1u << FMU_LOG_CALLS)) /* fast path: no call at all when off */      \
+        fmu_log(inst, FMU_LOG_CALLS, "%s", #func);                                           \
     if (!(inst->phase & (mask)))                                                              \
         return settle(inst, fmu_error(inst, "%s: illegal call in state %s", #func,           \
                                       phase_name(inst->phase)))
@@ -147,7 +148,7 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
     size_t i;
     fmi2Status s = fmi2OK;
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
-    for (i = 0; i < nvr; i++) { /* outputs requested: bring them up to date first */
+    for (i = 0; inst->dirty && i < nvr; i++) { /* outputs requested: bring them up to date first */
         int k;
         const FMUVariable *var = find(inst, vr[i], &k);
         if (var && (var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter)) {

@@ -34,6 +34,7 @@ static void vlog(const FMUInstance *inst, FMULogCategory cat, fmi2Status status,
 void fmu_log(const FMUInstance *inst, FMULogCategory cat, const char *fmt, ...)
 {
     va_list ap;
+    if (!inst || !(inst->log_mask & (1u << cat))) return; /* category off: no formatting work */
     va_start(ap, fmt);
     vlog(inst, cat, cat == FMU_LOG_WARNING ? fmi2Warning : fmi2OK, fmt, ap);
     va_end(ap);

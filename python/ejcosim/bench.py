@@ -106,39 +106,72 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
         return (t_step - t_call * (2 if outputs else 1)) * 1e6
 
 
-def instructions_per_step(model: str) -> float | None:
+def instructions_per_step(model: str) -> dict[str, float] | None:
     """Machine instructions per 0.25 ms step of an FMU (valgrind callgrind: deterministic, unlike
     wall time on a shared machine), from tests/c/bench_step.c linked with the FMU's sources and
-    the Makefile's flags; None if gcc or valgrind is missing."""
-    import re
-    import shutil
-    import subprocess
-    import tempfile
+    the Makefile's flags; None if gcc or valgrind is missing.
 
-    import fmpy
+    Keys: ``batched`` — the FMU's own instructions (callgrind ``--toggle-collect`` of
+    fmi2SetReal, fmi2DoStep and fmi2GetReal, inclusive) with one fmi2SetReal of all Real inputs
+    and one fmi2GetReal of all Real outputs per step, as the masters call; ``scalar`` — the same
+    with one call per scalar variable; ``program`` — the whole program's count per step in the
+    scalar mode (harness loop included, the figure of the issue's baseline).
+    """
+    import shutil
+    import tempfile
 
     if not (shutil.which("gcc") and shutil.which("valgrind")):
         return None
-    src = ROOT / "fmu_src"
-    files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
-             *sorted((src / model).glob("*.c"))]
-    files = [f for f in files if f.name != "gen_model_description.c"]
-    flags = re.search(r"^CFLAGS_FMU := (.*)$", (ROOT / "Makefile").read_text(), re.M)
-    cflags = [f for f in (flags.group(1).split() if flags else ["-O2"]) if not f.startswith(("$", "-W"))]
     with tempfile.TemporaryDirectory() as d:
-        exe = Path(d) / "bench_step"
-        inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}",
-               f"-I{src / 'robot_model'}", f"-I{src / model}", f"-I{ROOT / 'build' / model}"]
-        opts = [f for f in cflags if f not in ("-fPIC", "-fvisibility=hidden")]
-        subprocess.run(["gcc", *opts, *inc, "-o", str(exe), str(ROOT / "tests" / "c" / "bench_step.c"),
-                        *map(str, files), "-lm"], check=True)
-        counts = []
-        for n in (2000, 4000):
-            out = Path(d) / f"cg.{n}"
-            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n)],
-                           check=True, capture_output=True)
-            total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
-            counts.append(int(total.group(1)) if total else 0)
+        exe = build_c_program(Path(d), "bench_step", [ROOT / "tests" / "c" / "bench_step.c"], model)
+        fmu_only = [f"--toggle-collect={f}" for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
+        out = {"batched": _callgrind_per_step(exe, ["batched"], fmu_only, Path(d)),
+               "scalar": _callgrind_per_step(exe, ["scalar"], fmu_only, Path(d)),
+               "program": _callgrind_per_step(exe, ["scalar"], [], Path(d))}
+    return out
+
+
+def build_c_program(d: Path, name: str, sources: list[Path], model: str | None = None) -> Path:
+    """Compile C ``sources`` with the Makefile's code-generation flags into ``d/name``: linked with
+    the sources of FMU ``model`` (framework, robot model, the model's own files) if given, else
+    with ``-ldl`` (a program that loads the built FMUs itself)."""
+    import re
+    import subprocess
+
+    import fmpy
+
+    src = ROOT / "fmu_src"
+    flags = re.search(r"^CFLAGS_CODE := (.*)$", (ROOT / "Makefile").read_text(), re.M)
+    opts = flags.group(1).split() if flags else ["-std=c99", "-O2"]
+    inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}", f"-I{src / 'robot_model'}"]
+    files: list[Path] = []
+    libs = ["-lm"]
+    if model:
+        files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
+                 *sorted((src / model).glob("*.c"))]
+        files = [f for f in files if f.name != "gen_model_description.c"]
+        inc += [f"-I{src / model}", f"-I{ROOT / 'build' / model}"]
+    else:
+        libs.append("-ldl")
+    exe = d / name
+    subprocess.run(["gcc", *opts, "-Wall", "-Wextra", "-Wpedantic", "-Werror", *inc, "-o", str(exe),
+                    *map(str, sources), *map(str, files), *libs], check=True)
+    return exe
+
+
+def _callgrind_per_step(exe: Path, args: list[str], options: list[str], d: Path) -> float:
+    """Instructions per step: callgrind counts of ``exe 2000 args`` and ``exe 4000 args``, their
+    difference over 2000 (set-up and tear-down cancel)."""
+    import re
+    import subprocess
+
+    counts = []
+    for n in (2000, 4000):
+        out = d / f"cg.{n}"
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *options, str(exe),
+                        str(n), *args], check=True, capture_output=True)
+        total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+        counts.append(int(total.group(1)) if total else 0)
     return (counts[1] - counts[0]) / 2000
 
 
@@ -194,10 +227,13 @@ def main() -> int:
     cp = _step_cost(fmus / "TrajectoryGenerator.fmu", {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
           f"outputs included")
-    for model in ("ElasticJointRobot", "MotionController", "TrajectoryGenerator"):
+    for model, target in (("ElasticJointRobot", "<= 40k"), ("MotionController", "<= 30k"),
+                          ("TrajectoryGenerator", "<= 9.7k")):
         ins = instructions_per_step(model)
         if ins is not None:
-            print(f"{model}: {ins:,.0f} instructions per step (callgrind, step + set inputs + get outputs)")
+            print(f"{model}: {ins['batched']:,.0f} instructions per step in the FMU (callgrind; set all inputs, "
+                  f"step, get all outputs, batched; target {target}); one call per scalar {ins['scalar']:,.0f}; "
+                  f"whole bench_step program, per scalar {ins['program']:,.0f}")
     cl = closed_loop_run()
     wall = cl["loop_s"] + cl["setup_s"]
     fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]
