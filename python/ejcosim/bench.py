@@ -231,9 +231,9 @@ def main() -> int:
                           ("TrajectoryGenerator", "<= 9.7k")):
         ins = instructions_per_step(model)
         if ins is not None:
-            print(f"{model}: {ins['batched']:,.0f} instructions per step in the FMU (callgrind; set all inputs, "
-                  f"step, get all outputs, batched; target {target}); one call per scalar {ins['scalar']:,.0f}; "
-                  f"whole bench_step program, per scalar {ins['program']:,.0f}")
+            print(f"{model}: {ins['scalar']:,.0f} instructions per step in the FMU (callgrind; set every "
+                  f"input, step, get every output, one call per scalar; target {target}); batched calls "
+                  f"{ins['batched']:,.0f}; whole bench_step program {ins['program']:,.0f}")
     cl = closed_loop_run()
     wall = cl["loop_s"] + cl["setup_s"]
     fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]
