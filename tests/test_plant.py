@@ -174,7 +174,7 @@ def ringing() -> dict[str, float]:
 
     path = fmu_path("ElasticJointRobot")
     return {
-        "stick-slip n=4": _ringing(path),
+        "stick-slip default": _ringing(path),
         "stick-slip n=16": _ringing(path, n_substeps=16),
         "tanh wc=0.03": _ringing(path, friction_model=2, omega_c=0.03, n_substeps=16),
         "tanh wc=0.0075": _ringing(path, friction_model=2, omega_c=0.0075, n_substeps=32),
@@ -189,17 +189,18 @@ def test_ringing_after_motor_stop_is_converged(ringing) -> None:
     base = ringing["stick-slip n=16"]
     assert base > 1e-6
     # the stick-slip model's only numerical parameter is the sub-step
-    assert abs(ringing["stick-slip n=4"] / base - 1) <= 0.02
+    assert abs(ringing["stick-slip default"] / base - 1) <= 0.02
     # the smooth model converges as omega_c is halved (0.03 rad/s is not converged here) ...
     assert abs(ringing["tanh wc=0.00375"] / ringing["tanh wc=0.0075"] - 1) <= 0.02
     # ... towards the stick-slip model: two independent friction treatments agree
     assert abs(ringing["tanh wc=0.00375"] / base - 1) <= 0.02
 
 
-def _rich_run(plant_path, n_substeps: int) -> np.ndarray:
-    """1 s with a multi-sine current on every joint around the gravity hold; theta_L history."""
+def _rich_run(plant_path, n_substeps: int | None) -> np.ndarray:
+    """1 s with a multi-sine current on every joint around the gravity hold; theta_L history
+    (``n_substeps`` None: the FMU's default)."""
     with FMU(plant_path) as f:
-        f.initialize(n_substeps=n_substeps)
+        f.initialize(**({} if n_substeps is None else {"n_substeps": n_substeps}))
         hold = hold_current(f)
         out = []
         for k in range(4000):
@@ -211,12 +212,17 @@ def _rich_run(plant_path, n_substeps: int) -> np.ndarray:
         return np.array(out)
 
 
-def test_substep_convergence_4_vs_16(plant_path) -> None:
-    a = _rich_run(plant_path, 4)
+def test_substep_convergence_default_vs_16(plant_path) -> None:
+    """The default sub-steps (1, with the located friction events) against 16: within the error
+    of the former scheme at its default of 4 sub-steps (7.8e-7 rad)."""
+    with FMU(plant_path) as f:
+        f.initialize()
+        n = f.get("n_substeps")
+    a = _rich_run(plant_path, None)
     b = _rich_run(plant_path, 16)
     diff = np.max(np.abs(a - b))
     motion = np.max(np.abs(a - a[0]))
-    print(f"\nsub-steps 4 vs 16: max |dtheta_L| = {diff:.2e} rad over a motion of {motion:.3f} rad")
+    print(f"\nsub-steps {n} vs 16: max |dtheta_L| = {diff:.2e} rad over a motion of {motion:.3f} rad")
     assert motion > 1e-2
     assert diff <= 1e-6
 

@@ -252,7 +252,7 @@ def test_supplier_workflow(packed: dict[str, Path], tmp_path: Path, capsys: pyte
     plant = read_ssv(exported)
     nominal = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
     assert all(plant.find(p.name).value == p.value for p in nominal.parameters)
-    assert plant.find("k_G[1]").unit == "N.m/rad" and plant.find("n_substeps").value == 4
+    assert plant.find("k_G[1]").unit == "N.m/rad" and plant.find("n_substeps").value == 1
     # the supplier's answer: a harmonic drive 20 % stiffer on joints 2 and 3, more damping
     gear = ParameterSet("HD_gear_v2", author="gear supplier", fileversion="2.1", version="1.0",
                         description="measured k_G, d_G of the new gear units",

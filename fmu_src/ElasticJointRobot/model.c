@@ -8,11 +8,15 @@
  *   M_L(th_L) th''_L + c_L(th'_L, th_L) + g_L(th_L) + D_L th'_L = tau_G + tau_dist     (2)
  *   tau_G = K_G (n_G th_M - th_L) + D_G (n_G th'_M - th'_L)
  *
- * integrated with n_substeps classical RK4 sub-steps per communication step. Coulomb friction
- * is a stick-slip model with exact stop events (friction_model = 1): a motor at rest stays at rest
- * while the torque on it is at most f_M; a sliding motor whose velocity reaches zero inside a
- * sub-step is stopped at the (interpolated) instant and the rest of the sub-step integrated in
- * the new mode. friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
+ * integrated with n_substeps classical RK4 sub-steps per communication step (default 1). Coulomb
+ * friction is a stick-slip model with exact stop events (friction_model = 1): a motor at rest
+ * stays at rest while the torque on it is at most f_M; a sliding motor whose velocity reaches zero
+ * inside a sub-step is stopped at that instant (zero of the cubic Hermite interpolant of its
+ * velocity), a held motor whose torque reaches f_M inside a sub-step breaks away at that instant
+ * (linear interpolation), and the rest of the sub-step is integrated in the new mode
+ * (ej_substep_events). Located so, one sub-step is as accurate as four sub-steps with the stops
+ * interpolated linearly and breakaway checked only at sub-step starts (tests/test_plant.py).
+ * friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
  * The equations themselves live in robot_model/elastic_joint.c (shared with the controller's
  * observer); M_L, c_L + g_L and the tip kinematics come from the generated robot model.
  */
@@ -67,7 +71,7 @@ static void model_set_defaults(void *mem)
     m->v.tcp[1] = 0.0;
     m->v.tcp[2] = 0.085;
     m->v.gravity = 9.81;
-    m->v.n_substeps = 4;
+    m->v.n_substeps = 1; /* enough with the located friction events (see the top) */
     m->v.friction_model = 1;
     m->v.omega_c = 0.0075; /* converged to 1 % (tests/test_plant.py); needs n_substeps >= 32 */
     m->v.encoder_counts = 0;
@@ -176,7 +180,7 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
         double tk = t + k * dt;
-        if (ej_substep(&m->s.p, &in, &m->s.st, dt) != 0) return mc_not_pd(inst, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep");
+        if (ej_substep_events(&m->s.p, &in, &m->s.st, dt, 1) != 0) return mc_not_pd(inst, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep");
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
     return fmi2OK;

@@ -10,12 +10,16 @@
 /** Largest number of friction stop events handled within one sub-step. */
 #define MAX_EVENTS 24
 
+/** Gear torque of joint i (link side, N m): tau_G = K_G (n_G th_M - th_L) + D_G (n_G th'_M - th'_L). */
+static double gear_torque(const EJParams *p, const double *x, int i)
+{
+    return p->k_G[i] * (p->n_G[i] * x[EJ_XM + i] - x[EJ_XL + i]) + p->d_G[i] * (p->n_G[i] * x[EJ_WM + i] - x[EJ_WL + i]);
+}
+
 void ej_gear_torque(const EJParams *p, const double *x, double tauG[EJ_NJ])
 {
     int i;
-    for (i = 0; i < EJ_NJ; i++) /* tau_G = K_G (n_G th_M - th_L) + D_G (n_G th'_M - th'_L) */
-        tauG[i] = p->k_G[i] * (p->n_G[i] * x[EJ_XM + i] - x[EJ_XL + i]) +
-                  p->d_G[i] * (p->n_G[i] * x[EJ_WM + i] - x[EJ_WL + i]);
+    for (i = 0; i < EJ_NJ; i++) tauG[i] = gear_torque(p, x, i);
 }
 
 int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
@@ -98,30 +102,99 @@ void ej_friction_modes(const EJParams *p, const EJInput *in, const double *x, in
     }
 }
 
+/** Torque on motor i at rest, without friction (eq. 1 with th'_M = 0: no d_M term), N m. */
+static double rest_torque(const EJParams *p, const EJInput *in, const double *x, int i)
+{
+    return p->e[i] * in->u[i] - p->n_G[i] * gear_torque(p, x, i);
+}
+
+/** Motor acceleration th''_M of eq. (1) at x while sliding with friction direction s (rad/s^2). */
+static double motor_accel(const EJParams *p, const EJInput *in, const double *x, int i, double s)
+{
+    return (p->e[i] * in->u[i] - p->d_M[i] * x[EJ_WM + i] - p->f_M[i] * s - p->n_G[i] * gear_torque(p, x, i)) / p->m_M[i];
+}
+
+/**
+ * Zero of the cubic Hermite interpolant on [0, 1] of values w0 > 0 >= w1 and derivatives
+ * d0, d1 (per unit of the interval); Newton's method from the linear-interpolation zero, which
+ * is returned if the iteration leaves the bracket or fails to converge.
+ */
+static double hermite_zero(double w0, double w1, double d0, double d1)
+{
+    const double lin = w0 / (w0 - w1);
+    double t = lin;
+    int it;
+    for (it = 0; it < 8; it++) {
+        double t2 = t * t, t3 = t2 * t;
+        double f = (2 * t3 - 3 * t2 + 1) * w0 + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * w1 + (t3 - t2) * d1;
+        double df = (6 * t2 - 6 * t) * w0 + (3 * t2 - 4 * t + 1) * d0 + (-6 * t2 + 6 * t) * w1 + (3 * t2 - 2 * t) * d1;
+        double dt;
+        if (!(fabs(df) > 0.0)) return lin;
+        dt = f / df;
+        t -= dt;
+        if (!(t >= 0.0 && t <= 1.0)) return lin;
+        if (fabs(dt) < 1e-14) return t;
+    }
+    return lin;
+}
+
 /*
  * With the stick-slip model every motor stop inside the sub-step is an event: the step is cut
  * at the instant the velocity crosses zero (linear interpolation between the sub-step's ends),
- * the motor stopped, and the rest integrated in the new mode.
+ * the motor stopped, and the rest integrated in the new mode. With locate_breakaway (the plant's
+ * scheme) the events are located to higher order, which is what lets one RK4 sub-step per 0.25 ms
+ * be as accurate as four sub-steps without it:
+ *   - a stop at the zero of the cubic Hermite interpolant of th'_M through both ends' velocity
+ *     and acceleration (eq. 1 at each end; no extra evaluation of the link dynamics);
+ *   - every breakaway is an event too: a motor held by friction whose rest torque
+ *     |e u - n_G tau_G| reaches f_M inside the sub-step (linear interpolation of the torque)
+ *     starts sliding at that instant, not at the start of the next sub-step.
  */
-int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
+int ej_substep_events(const EJParams *p, const EJInput *in, EJState *st, double dt, int locate_breakaway)
 {
     double rem = dt;
-    int events = 0;
+    int events = 0, force = -1; /* force: motor that broke away at the cut, -1: none */
+    double force_s = 0.0;       /* its sliding direction (+-1) */
     while (rem > 0.0) {
-        int lock[EJ_NJ], i, kmin = -1;
-        double s[EJ_NJ], x1[EJ_NX], frac = 2.0;
+        int lock[EJ_NJ], i, kmin = -1, kbreak = 0;
+        double s[EJ_NJ], x1[EJ_NX], frac = 2.0, sb = 0.0;
         ej_friction_modes(p, in, st->x, st->stuck, lock, s);
+        if (force >= 0 && lock[force] && !in->brake[force]) { /* breakaway located at this instant */
+            st->stuck[force] = 0;
+            lock[force] = 0;
+            s[force] = force_s;
+        }
+        force = -1;
         for (i = 0; i < EJ_NJ; i++)
             if (lock[i]) st->x[EJ_WM + i] = 0.0;
         if (rk4(p, in, st->x, rem, lock, s, x1)) return -1;
         if (p->friction_model == 1)
             for (i = 0; i < EJ_NJ; i++) {
                 double w0 = st->x[EJ_WM + i] * s[i], w1 = x1[EJ_WM + i] * s[i], fr;
+                if (lock[i] && locate_breakaway && !in->brake[i] && p->f_M[i] > 0.0) {
+                    /* held: the rest torque crossing +-f_M is a breakaway */
+                    double t0 = rest_torque(p, in, st->x, i), t1 = rest_torque(p, in, x1, i), lim;
+                    if (fabs(t1) <= p->f_M[i]) continue;
+                    lim = t1 > 0 ? p->f_M[i] : -p->f_M[i];
+                    fr = (lim - t0) / (t1 - t0);
+                    if (!(fr >= 0.0)) fr = 0.0;
+                    if (fr < frac) {
+                        frac = fr;
+                        kmin = i;
+                        kbreak = 1;
+                        sb = t1 > 0 ? 1.0 : -1.0;
+                    }
+                    continue;
+                }
                 if (lock[i] || p->f_M[i] <= 0.0 || w1 > 0.0) continue;
                 fr = w0 > 0.0 ? w0 / (w0 - w1) : 0.5; /* just broke away and turned back: bisect */
+                if (locate_breakaway && w0 > 0.0) /* cubic through both ends' velocity and acceleration */
+                    fr = hermite_zero(w0, w1, rem * s[i] * motor_accel(p, in, st->x, i, s[i]),
+                                      rem * s[i] * motor_accel(p, in, x1, i, s[i]));
                 if (fr < frac) {
                     frac = fr;
                     kmin = i;
+                    kbreak = 0;
                 }
             }
         if (kmin < 0 || events >= MAX_EVENTS) {
@@ -140,11 +213,21 @@ int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
             if (rk4(p, in, st->x, frac * rem, lock, s, x1)) return -1;
             memcpy(st->x, x1, sizeof x1);
         }
-        st->x[EJ_WM + kmin] = 0.0; /* the motor stops here */
-        st->stuck[kmin] = 1;
+        if (kbreak) { /* the motor starts sliding here */
+            force = kmin;
+            force_s = sb;
+        } else { /* the motor stops here */
+            st->x[EJ_WM + kmin] = 0.0;
+            st->stuck[kmin] = 1;
+        }
         rem -= frac * rem;
     }
     return 0;
+}
+
+int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt)
+{
+    return ej_substep_events(p, in, st, dt, 0);
 }
 
 int ej_static_equilibrium(const EJParams *p, const double q0[EJ_NJ], double thL[EJ_NJ], double *residual)

@@ -70,6 +70,13 @@ int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock
 int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt);
 
 /**
+ * As ej_substep; with locate_breakaway = 1 (the plant's scheme) stops are located on the cubic
+ * Hermite interpolant of th'_M and the breakaway of a motor held by friction is an event too,
+ * located inside the sub-step. ej_substep is this with 0 (the controller's observer).
+ */
+int ej_substep_events(const EJParams *p, const EJInput *in, EJState *st, double dt, int locate_breakaway);
+
+/**
  * Static equilibrium of the links under gravity with the gear input side at q0 (rad):
  * solves K_G (q0 - th_L) = g_L(th_L) by Newton's method. Returns the iterations used and the
  * final residual (N m) in *residual; th_L (rad) receives the solution.
