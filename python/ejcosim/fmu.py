@@ -7,6 +7,7 @@ time kept as ``t0 + k·h`` and errors that name the instance, the FMI call and t
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -126,6 +127,47 @@ class FMU:
             msgs = "; ".join(m for _, m in self.messages[before:]) or str(exc)
             raise FMUError(f"{self.name}: {what} failed: {msgs}") from None
 
+    # ------------------------------------------------------------------ low-level API
+    # As in fmpy, two levels: raw ctypes functions for hot loops (no argument conversion, no
+    # checks: the caller passes ready ctypes objects and tests the returned fmi2Status), and the
+    # Pythonic methods below, which raise FMUError with the FMU's message.
+
+    @property
+    def handle(self) -> ctypes.c_void_p:
+        """The fmi2Component of this instance, as the first argument of :meth:`raw` functions."""
+        if self.slave is None:
+            raise FMUError(f"{self.name}: the instance has been freed")
+        return ctypes.c_void_p(self.slave.component)
+
+    def raw(self, function: str) -> Any:
+        """The FMI function ``function`` (e.g. ``"fmi2DoStep"``) of the binary as a raw ctypes
+        function: no argtypes (so no conversion cost: pass ctypes objects, e.g. ``c_double``
+        and value-reference arrays), restype int (the fmi2Status; > 1 is an error)."""
+        if self.slave is None:
+            raise FMUError(f"{self.name}: the instance has been freed")
+        dll = self.slave.dll
+        fn = type(dll.fmi2DoStep)((function, dll))
+        fn.restype = ctypes.c_int
+        return fn
+
+    def setup_experiment(self, start_time: float = 0.0) -> None:
+        """fmi2SetupExperiment without tolerance or stop time; the clock starts at ``start_time`` (s)."""
+        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)
+        self.set_clock(start_time, 0, 0.0)
+
+    def enter_initialization_mode(self) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
+
+    def set_clock(self, t0: float, k: int, h: float) -> None:
+        """Set the clock t0 + k·h (s) after steps done through :meth:`raw` functions (a master
+        that steps the FMU itself keeps :attr:`time` and :meth:`step` consistent this way)."""
+        self.t0, self.k, self.h = t0, k, h
+
     # ------------------------------------------------------------------ values
 
     def set(self, values: Mapping[str, Any] | None = None, **kw: Any) -> None:
@@ -163,11 +205,9 @@ class FMU:
         """Set start values, then SetupExperiment, Enter- and ExitInitializationMode."""
         if values:
             self.set(values)
-        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)
-        self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
-        self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
-        self.t0 = start_time
-        self.k = 0
+        self.setup_experiment(start_time)
+        self.enter_initialization_mode()
+        self.exit_initialization_mode()
 
     @property
     def time(self) -> float:

@@ -43,6 +43,8 @@ __all__ = ["Connection", "Master", "MasterError", "ROOT", "default_system", "sim
 ROOT = Path(__file__).resolve().parents[2]
 #: The paper's control period and the default communication step (s).
 STEP = 0.00025
+#: Steps per history buffer of the hot loop (rows flushed into the result at once).
+_CHUNK = 4096
 
 
 class MasterError(RuntimeError):
@@ -76,6 +78,7 @@ class _Component:
     get: Any = None  #: raw fmi2GetReal (no argtypes: called with ready ctypes objects)
     set: Any = None  #: raw fmi2SetReal
     step: Any = None  #: raw fmi2DoStep
+    group_dst: list[list[int]] = field(default_factory=list)  #: destination vrs of each group
 
 
 def _call_error(comp: _Component, call: str, t: float) -> MasterError:
@@ -145,12 +148,10 @@ class Master:
         for comp in comps.values():
             # Raw function objects without argtypes, called with ready-made ctypes arguments: a
             # third of the cost of a call that converts its arguments (measured 0.43 vs 1.4 µs).
-            dll = comp.fmu.slave.dll
-            for attr, name in (("get", "fmi2GetReal"), ("set", "fmi2SetReal"), ("step", "fmi2DoStep")):
-                fn = type(dll.fmi2GetReal)((name, dll))
-                fn.restype = ctypes.c_int
-                setattr(comp, attr, fn)
-            comp.handle = ctypes.c_void_p(comp.fmu.slave.component)
+            comp.get = comp.fmu.raw("fmi2GetReal")
+            comp.set = comp.fmu.raw("fmi2SetReal")
+            comp.step = comp.fmu.raw("fmi2DoStep")
+            comp.handle = comp.fmu.handle
         per_dst: dict[str, list[tuple[str, list[int], list[int]]]] = {n: [] for n in comps}
         for c in self.connections:
             src, dst = comps[c.src].fmu, comps[c.dst].fmu
@@ -189,6 +190,7 @@ class Master:
                 k = len(s_vrs)
                 ptr = ctypes.cast(base + 8 * off, ctypes.POINTER(ctypes.c_double))
                 comp.groups.append((comps[src], (ctypes.c_uint * k)(*s_vrs), ctypes.c_size_t(k), ptr))
+                comp.group_dst.append(list(comp.in_vr[off:off + k]))
                 off += k
 
     # ------------------------------------------------------------------ run
@@ -227,19 +229,25 @@ class Master:
         finally:
             for c in comps.values():
                 c.fmu.free()
-        times = self._times(start_time, n_steps)
+        times = self.time_sequence(start_time, n_steps)[0]
         out = np.zeros(n_steps + 1, dtype=[("time", float)] + [(c, float) for c in columns])
         out["time"] = times
         for j, c in enumerate(columns):
             out[c] = data[:, j]
         return out
 
-    def _times(self, t0: float, n_steps: int) -> np.ndarray:
-        """The communication points t_0 … t_n (s) of the clock."""
+    def time_sequence(self, t0: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """The clock: communication points t_0 … t_n (s) and the step sizes h_0 … h_{n-1} (s)
+        passed to fmi2DoStep at them — the one place that defines the master's time.
+
+        ``"float"``: t_k = t0 + k·h, every step h; ``"ns"``: t_k = (t0_ns + k·h_ns)/1e9 and the
+        step t_{k+1} − t_k (libcosim)."""
+        k = np.arange(n_steps + 1)
         if self.clock == "ns":
             t0_ns, h_ns = round(t0 * 1e9), round(self.step * 1e9)
-            return np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n_steps + 1)])
-        return t0 + np.arange(n_steps + 1) * self.step
+            times = (t0_ns + k * h_ns) / 1e9
+            return times, times[1:] - times[:-1]
+        return t0 + k * self.step, np.full(n_steps, self.step)
 
     def _recorders(self, comps: dict[str, _Component], outputs: Iterable[str]) -> list[str]:
         columns: list[str] = []
@@ -285,8 +293,8 @@ class Master:
         for name in self.order:
             f = comps[name].fmu
             try:
-                f._call("fmi2SetupExperiment", f.slave.setupExperiment, None, t0)
-                f._call("fmi2EnterInitializationMode", f.slave.enterInitializationMode)
+                f.setup_experiment(t0)
+                f.enter_initialization_mode()
             except FMUError as e:
                 raise MasterError(str(e)) from None
         for _ in range(2):  # propagate initial values (outputs -> inputs) in order
@@ -295,10 +303,9 @@ class Master:
         for name in self.order:
             f = comps[name].fmu
             try:
-                f._call("fmi2ExitInitializationMode", f.slave.exitInitializationMode)
+                f.exit_initialization_mode()
             except FMUError as e:
                 raise MasterError(str(e)) from None
-            f.t0, f.k = t0, 0
 
     def _transfer(self, comp: _Component, t: float, initial: bool = False) -> None:
         """Inputs of comp from the current outputs of its sources (one get per source group)."""
@@ -311,80 +318,159 @@ class Master:
 
     def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
               progress: bool, events: list[tuple[int, _Component, Any, Any]]) -> None:
-        h = self.step
-        ordered = [comps[n] for n in self.order]
-        c_h, c_t, one = ctypes.c_double(h), ctypes.c_double(t0), ctypes.c_int(1)
-        # per component: (component, handle, doStep, setReal, source groups, in_vr, in_val, n_in)
-        plan = []
-        for c in ordered:
-            groups = [(g[0].get, g[0].handle, g[1], g[2], g[3], g[0]) for g in c.groups]
-            n_in = ctypes.c_size_t(len(c.in_vr)) if len(c.in_vr) else None
-            plan.append((c, c.handle, c.step, c.set, groups, c.in_vr, c.in_val, n_in))
-        rows = data.ctypes.data
-        row_bytes = data.shape[1] * 8
-        recorders = [(c, c.get, c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), c.rec_col)
-                     for c in ordered if c.rec_n]
-        # one pointer object per recorder, moved along the rows (no objects per step)
-        rec_addr = [ctypes.c_void_p(rows + 8 * col) for *_, col in recorders]
+        """Step all components n_steps times (the hot loop: ctypes calls on ready arguments only).
 
-        def record(k: int) -> None:
-            for (c, get, handle, vr, n, col), a in zip(recorders, rec_addr, strict=True):
-                a.value = rows + k * row_bytes + 8 * col
-                if get(handle, vr, n, a) > 1:
-                    raise _call_error(c, "fmi2GetReal", t0 + k * h)
+        Per step and component: one fmi2GetReal per source group, one fmi2SetReal, one
+        fmi2DoStep — and nothing else: the recorded outputs are taken from those transfers.
+        A destination whose groups carry recorded values writes them into the rows of a
+        history buffer (one row per step, flushed into ``data`` every :data:`_CHUNK` steps)
+        instead of a fixed input buffer; recorded outputs that no connection carries are
+        appended to a group from the same source when one exists (fetched with it, after the
+        destination's inputs) and else read by one extra fmi2GetReal per component and step.
+        """
+        ordered = [comps[n] for n in self.order]
+        pos = {c.name: i for i, c in enumerate(ordered)}
+        jacobi = self.algorithm == "jacobi"
+        times, steps = self.time_sequence(t0, n_steps)
+        t_list = times.tolist()
+        h_list = None if self.clock == "float" else steps.tolist()
+        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t0), ctypes.c_int(1)
+        chunk = min(n_steps, _CHUNK)
+        plan, flush, recorders, keep = self._plan(ordered, pos, jacobi, chunk)
+
+        def record(k: int) -> None:  # every recorded output into row k by its own get (start, end)
+            for c in ordered:
+                if c.rec_n:
+                    row = (ctypes.c_double * c.rec_n)()
+                    if c.get(c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), row) > 1:
+                        raise _call_error(c, "fmi2GetReal", t_list[k])
+                    data[k, c.rec_col:c.rec_col + c.rec_n] = row
 
         record(0)
-        ns = self.clock == "ns"
-        t0_ns, h_ns = round(t0 * 1e9), round(h * 1e9)
-        jacobi = self.algorithm == "jacobi"
         tick = max(1, n_steps // 20)
         wall = _time.perf_counter()
         ev = 0
         next_event = events[0][0] if events else -1
-        for k in range(n_steps):
-            if ns:  # libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k
-                t = (t0_ns + k * h_ns) / 1e9
-                c_h.value = (t0_ns + (k + 1) * h_ns) / 1e9 - t
-            else:
-                t = t0 + k * h
-            c_t.value = t
-            while k == next_event:
-                _, c, vr, val = events[ev]
-                if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:
-                    raise _call_error(c, "fmi2SetReal (stimulus)", t)
-                ev += 1
-                next_event = events[ev][0] if ev < len(events) else -1
-            if jacobi:
-                for c, handle, _, setr, groups, in_vr, in_val, n_in in plan:
-                    for sget, shandle, svr, sn, ptr, src in groups:
+        for k0 in range(0, n_steps, chunk):
+            k1 = min(n_steps, k0 + chunk)
+            for k in range(k0, k1):
+                r = k - k0
+                t = t_list[k]
+                c_t.value = t
+                if h_list is not None:
+                    c_h.value = h_list[k]
+                while k == next_event:
+                    _, c, vr, val = events[ev]
+                    if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:
+                        raise _call_error(c, "fmi2SetReal (stimulus)", t)
+                    ev += 1
+                    next_event = events[ev][0] if ev < len(events) else -1
+                for c, handle, step, setr, in_vr, n_in, p_in, base, rb, groups in plan:
+                    if rb:  # history buffer: this step's row
+                        p_in.value = base + r * rb
+                    for sget, shandle, svr, sn, ptr, off, src in groups:
+                        if ptr is not p_in and rb:
+                            ptr.value = base + r * rb + off
                         if sget(shandle, svr, sn, ptr) > 1:
                             raise _call_error(src, "fmi2GetReal", t)
-                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
+                    if n_in is not None and setr(handle, in_vr, n_in, p_in) > 1:
                         raise _call_error(c, "fmi2SetReal", t)
-                for c, handle, step, *_ in plan:
-                    if step(handle, c_t, c_h, one) > 1:
+                    if not jacobi and step(handle, c_t, c_h, one) > 1:
                         raise _call_error(c, "fmi2DoStep", t)
-            else:
-                for c, handle, step, setr, groups, in_vr, in_val, n_in in plan:
-                    for sget, shandle, svr, sn, ptr, src in groups:
-                        if sget(shandle, svr, sn, ptr) > 1:
-                            raise _call_error(src, "fmi2GetReal", t)
-                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
-                        raise _call_error(c, "fmi2SetReal", t)
-                    if step(handle, c_t, c_h, one) > 1:
-                        raise _call_error(c, "fmi2DoStep", t)
-            if recorders:
-                record(k + 1)
-            if progress and (k + 1) % tick == 0:
-                el = _time.perf_counter() - wall
-                sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t + h:8.4f} s  "
-                                 f"({(k + 1) * h / el:5.1f}x real time)")
-                sys.stderr.flush()
+                if jacobi:
+                    for c, handle, step, *_ in plan:
+                        if step(handle, c_t, c_h, one) > 1:
+                            raise _call_error(c, "fmi2DoStep", t)
+                for c, get, handle, vr, n, ptr, base, rb in recorders:
+                    ptr.value = base + r * rb
+                    if get(handle, vr, n, ptr) > 1:
+                        raise _call_error(c, "fmi2GetReal", t_list[k + 1])
+                if progress and (k + 1) % tick == 0:
+                    el = _time.perf_counter() - wall
+                    sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t_list[k + 1]:8.4f} s  "
+                                     f"({(k + 1) * self.step / el:5.1f}x real time)")
+                    sys.stderr.flush()
+            for buf, off, col, shift in flush:  # rows of this chunk into the result
+                data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
         if progress:
             sys.stderr.write("\n")
+        record(n_steps)
+        del keep  # the buffers the raw pointers pointed into
         for c in ordered:
-            c.fmu.k = n_steps
-            c.fmu.h = h
+            c.fmu.set_clock(t0, n_steps, self.step)
+
+    def _plan(self, ordered: list[_Component], pos: dict[str, int], jacobi: bool,
+              chunk: int) -> tuple[list[tuple[Any, ...]], list[tuple[np.ndarray, int, int, int]],
+                                   list[tuple[Any, ...]], list[np.ndarray]]:
+        """The hot loop's ready-made call arguments (see :meth:`_loop`).
+
+        Returns ``plan`` (per component in step order: component, handle, doStep, setReal, input
+        vr array, input count or None, input pointer, history base address, row bytes (0: fixed
+        buffer), source groups (get, source handle, vr array, count, destination pointer, byte
+        offset in the row, source)), ``flush`` (history buffer, column in it, result column,
+        row shift: 1 if the value is the source's output at t_{k+1}) and ``recorders`` (extra
+        per-step gets of outputs no transfer carries: component, get, handle, vr array, count,
+        pointer, base, row bytes), and ``keep``: the buffers, which must outlive the loop.
+        """
+        wanted: dict[tuple[str, int], int] = {}
+        for c in ordered:
+            for j, vr in enumerate(c.rec_vr):
+                wanted[(c.name, vr)] = c.rec_col + j
+        carried = {(src.name, vr) for c in ordered for src, svr, *_ in c.groups for vr in svr}
+        # recorded outputs no connection carries, by source: appended to one of its groups (the
+        # last group of a destination, so that they follow the destination's inputs)
+        extra: dict[str, list[int]] = {}
+        for (name, vr) in wanted:
+            if (name, vr) not in carried:
+                extra.setdefault(name, []).append(vr)
+        host: dict[int, str] = {}  # destination index -> source whose extras it fetches
+        for name in list(extra):
+            for i, c in enumerate(ordered):
+                if i not in host and any(src.name == name for src, *_ in c.groups):
+                    host[i] = name
+                    break
+        plan, flush = [], []
+        for i, c in enumerate(ordered):
+            hosted = host.get(i)
+            groups = sorted(zip(c.groups, c.group_dst, strict=True),
+                            key=lambda g, h=hosted: g[0][0].name == h)
+            layout: list[tuple[_Component, list[int], list[int]]] = []
+            for (src, svr, _, _), dvr in groups:
+                s_vrs = list(svr) + (extra.pop(src.name) if host.get(i) == src.name else [])
+                layout.append((src, s_vrs, dvr))
+            n_in = sum(len(d) for _, _, d in layout)
+            width = sum(len(s) for _, s, _ in layout)
+            hist = any((src.name, vr) in wanted for src, s_vrs, _ in layout for vr in s_vrs)
+            rows = chunk if hist else 1
+            buf = np.zeros((rows, max(width, 1)))
+            base = buf.ctypes.data
+            p_in = ctypes.c_void_p(base)
+            gl, off = [], 0
+            for src, s_vrs, _ in layout:
+                ptr = p_in if off == 0 else ctypes.c_void_p(base + 8 * off)
+                gl.append((src.get, src.handle, (ctypes.c_uint * len(s_vrs))(*s_vrs),
+                           ctypes.c_size_t(len(s_vrs)), ptr, 8 * off, src))
+                if hist:
+                    at_tk = jacobi or pos[src.name] >= i  # fetched before the source's own step
+                    for j, vr in enumerate(s_vrs):
+                        if (src.name, vr) in wanted:
+                            flush.append((buf, off + j, wanted[(src.name, vr)], 0 if at_tk else 1))
+                off += len(s_vrs)
+            in_vr = (ctypes.c_uint * n_in)(*[vr for _, _, d in layout for vr in d])
+            plan.append((c, c.handle, c.step, c.set, in_vr, ctypes.c_size_t(n_in) if n_in else None, p_in,
+                         base, 8 * width if hist else 0, gl, buf))
+        recorders = []
+        for c in ordered:
+            vrs = extra.get(c.name, [])
+            if vrs:
+                buf = np.zeros((chunk, len(vrs)))
+                recorders.append((c, c.get, c.handle, (ctypes.c_uint * len(vrs))(*vrs),
+                                  ctypes.c_size_t(len(vrs)), ctypes.c_void_p(buf.ctypes.data),
+                                  buf.ctypes.data, 8 * len(vrs), buf))
+                flush += [(buf, j, wanted[(c.name, vr)], 1) for j, vr in enumerate(vrs)]
+        # the buffers (the tuples' last elements) must outlive the loop: returned in ``keep``
+        keep = [p[-1] for p in plan] + [r[-1] for r in recorders]
+        return [p[:-1] for p in plan], flush, [r[:-1] for r in recorders], keep
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> Path:

@@ -1,0 +1,291 @@
+/*
+ * closed_loop_harness.c — the floor of the fmpy master's cost: a minimal C master that loads the
+ * built FMUs (dlopen of their binaries) and steps them exactly as python/ejcosim/master.py does,
+ * with the same FMI calls in the same order on the same value references (`make bench` runs both
+ * in one process run, interleaved, and prints the ratio; tests/test_master.py checks that both
+ * give bit-identical results).
+ *
+ * usage: closed_loop_harness PLAN OUT [REPEAT]
+ *   PLAN  a plan written by ejcosim.master.Master.write_plan (text, whitespace separated):
+ *           ncomp algorithm(0 Gauss-Seidel, 1 Jacobi) clock(0 float, 1 ns) t0 h nsteps ncols
+ *         then per component, in step order:
+ *           name so_path guid resource_uri
+ *           nparams { type(0 Real, 1 Integer, 2 Boolean) vr value }
+ *           nin { dst_vr }   ngroups { src_index n { src_vr } }   nrec col { rec_vr }
+ *         (the groups fill the input values in order: group g's n values follow group g-1's).
+ *   OUT   binary file: (nsteps + 1) rows of ncols doubles, the recorded outputs (row-major).
+ *   REPEAT runs of the whole simulation (instantiate ... free); the best stepping time is printed.
+ * Prints "loop_s <seconds>" (best stepping time, wall clock) and "setup_s <seconds>".
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2Functions.h"
+
+/** Largest number of components, connected inputs per component, groups and recorded outputs. */
+#define MAXC 8
+#define MAXV 256
+#define MAXG 8
+#define MAXP 256
+
+/** One source group of a component's inputs: one fmi2GetReal of `n` outputs of component `src`. */
+typedef struct Group {
+    int src;                     /**< index of the source component (step order) */
+    size_t n;                    /**< number of values */
+    fmi2ValueReference vr[MAXV]; /**< the source's output value references */
+    int off;                     /**< offset of the values in the destination's input buffer */
+} Group;
+
+/** A component: its FMI functions, instance, parameters, wiring and buffers. */
+typedef struct Comp {
+    char name[64];                  /**< instance name */
+    char so[4096];                  /**< path of the shared library */
+    char guid[128];                 /**< GUID of the model description */
+    char uri[4096];                 /**< resource location URI */
+    void *lib;                      /**< dlopen handle */
+    fmi2InstantiateTYPE *inst;      /**< fmi2Instantiate */
+    fmi2FreeInstanceTYPE *free_;    /**< fmi2FreeInstance */
+    fmi2SetupExperimentTYPE *setup; /**< fmi2SetupExperiment */
+    fmi2EnterInitializationModeTYPE *enter; /**< fmi2EnterInitializationMode */
+    fmi2ExitInitializationModeTYPE *exit_;  /**< fmi2ExitInitializationMode */
+    fmi2TerminateTYPE *term;        /**< fmi2Terminate */
+    fmi2GetRealTYPE *get;           /**< fmi2GetReal */
+    fmi2SetRealTYPE *set;           /**< fmi2SetReal */
+    fmi2SetIntegerTYPE *seti;       /**< fmi2SetInteger */
+    fmi2SetBooleanTYPE *setb;       /**< fmi2SetBoolean */
+    fmi2DoStepTYPE *step;           /**< fmi2DoStep */
+    fmi2Component c;                /**< the instance */
+    int np;                         /**< number of parameters set before initialisation */
+    int ptype[MAXP];                /**< their types (0 Real, 1 Integer, 2 Boolean) */
+    fmi2ValueReference pvr[MAXP];   /**< their value references */
+    double pval[MAXP];              /**< their values */
+    size_t nin;                     /**< connected Real inputs */
+    fmi2ValueReference in_vr[MAXV]; /**< their value references */
+    double in_val[MAXV];            /**< their values (filled by the groups' gets) */
+    int ng;                         /**< number of source groups */
+    Group g[MAXG];                  /**< the source groups */
+    size_t nrec;                    /**< recorded outputs */
+    int rec_col;                    /**< their first column in the result */
+    fmi2ValueReference rec_vr[MAXV]; /**< their value references */
+} Comp;
+
+/** Memory callback. */
+static void *alloc(size_t n, size_t size) { return calloc(n, size); }
+
+/** Logger callback: prints warnings and errors. */
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String cat, fmi2String msg, ...)
+{
+    (void)env;
+    if (status >= fmi2Warning) fprintf(stderr, "%s [%s]: %s\n", name, cat, msg);
+}
+
+/** Wall clock (s). */
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/** Reads one whitespace-separated token as unsigned / int / double / string; exits on failure. */
+static void rd(FILE *f, const char *fmt, void *p)
+{
+    if (fscanf(f, fmt, p) != 1) {
+        fprintf(stderr, "closed_loop_harness: malformed plan (reading %s)\n", fmt);
+        exit(2);
+    }
+}
+
+/** Reads a count and checks it against the capacity `cap`. */
+static size_t rd_count(FILE *f, size_t cap)
+{
+    unsigned n;
+    rd(f, "%u", &n);
+    if (n > cap) {
+        fprintf(stderr, "closed_loop_harness: plan count %u exceeds %zu\n", n, cap);
+        exit(2);
+    }
+    return n;
+}
+
+/** Looks a symbol up in a component's library; exits if missing. */
+static void *sym(Comp *c, const char *name)
+{
+    void *p = dlsym(c->lib, name);
+    if (!p) {
+        fprintf(stderr, "%s: %s not found in %s\n", c->name, name, c->so);
+        exit(2);
+    }
+    return p;
+}
+
+/** Fails with the component, call and time. */
+static void fail(const Comp *c, const char *call, double t)
+{
+    fprintf(stderr, "%s: %s at t = %.6f s failed\n", c->name, call, t);
+    exit(1);
+}
+
+/** Inputs of component i from the current outputs of its sources, then one fmi2SetReal. */
+static void transfer(Comp *comp, int i, double t)
+{
+    Comp *c = &comp[i];
+    int g;
+    for (g = 0; g < c->ng; g++) {
+        Comp *s = &comp[c->g[g].src];
+        if (s->get(s->c, c->g[g].vr, c->g[g].n, c->in_val + c->g[g].off) > fmi2Warning) fail(s, "fmi2GetReal", t);
+    }
+    if (c->nin && c->set(c->c, c->in_vr, c->nin, c->in_val) > fmi2Warning) fail(c, "fmi2SetReal", t);
+}
+
+/** Recorded outputs of every component into row `row` of the result. */
+static void record(Comp *comp, int nc, double *row, double t)
+{
+    int i;
+    for (i = 0; i < nc; i++)
+        if (comp[i].nrec && comp[i].get(comp[i].c, comp[i].rec_vr, comp[i].nrec, row + comp[i].rec_col) > fmi2Warning)
+            fail(&comp[i], "fmi2GetReal", t);
+}
+
+int main(int argc, char **argv)
+{
+    static Comp comp[MAXC]; /* large; not on the stack (main's only instance, not shared state) */
+    const fmi2CallbackFunctions cb = {logger, alloc, free, NULL, NULL};
+    FILE *f;
+    int nc, alg, clk, ncols, i, j, rep, nrep = argc > 3 ? atoi(argv[3]) : 1;
+    long nsteps, k;
+    double t0, h, best = HUGE_VAL, setup_best = HUGE_VAL, *data;
+    if (argc < 3) {
+        fprintf(stderr, "usage: closed_loop_harness PLAN OUT [REPEAT]\n");
+        return 2;
+    }
+    f = fopen(argv[1], "r");
+    if (!f) {
+        perror(argv[1]);
+        return 2;
+    }
+    nc = (int)rd_count(f, MAXC);
+    rd(f, "%d", &alg);
+    rd(f, "%d", &clk);
+    rd(f, "%lf", &t0);
+    rd(f, "%lf", &h);
+    rd(f, "%ld", &nsteps);
+    rd(f, "%d", &ncols);
+    for (i = 0; i < nc; i++) {
+        Comp *c = &comp[i];
+        int off = 0;
+        rd(f, "%63s", c->name);
+        rd(f, "%4095s", c->so);
+        rd(f, "%127s", c->guid);
+        rd(f, "%4095s", c->uri);
+        c->np = (int)rd_count(f, MAXP);
+        for (j = 0; j < c->np; j++) {
+            rd(f, "%d", &c->ptype[j]);
+            rd(f, "%u", &c->pvr[j]);
+            rd(f, "%lf", &c->pval[j]);
+        }
+        c->nin = rd_count(f, MAXV);
+        for (j = 0; j < (int)c->nin; j++) rd(f, "%u", &c->in_vr[j]);
+        c->ng = (int)rd_count(f, MAXG);
+        for (j = 0; j < c->ng; j++) {
+            size_t m;
+            rd(f, "%d", &c->g[j].src);
+            c->g[j].n = rd_count(f, MAXV);
+            for (m = 0; m < c->g[j].n; m++) rd(f, "%u", &c->g[j].vr[m]);
+            c->g[j].off = off;
+            off += (int)c->g[j].n;
+        }
+        c->nrec = rd_count(f, MAXV);
+        rd(f, "%d", &c->rec_col);
+        for (j = 0; j < (int)c->nrec; j++) rd(f, "%u", &c->rec_vr[j]);
+        c->lib = dlopen(c->so, RTLD_NOW | RTLD_LOCAL);
+        if (!c->lib) {
+            fprintf(stderr, "%s: %s\n", c->name, dlerror());
+            return 2;
+        }
+        /* POSIX: a data pointer from dlsym converts to a function pointer (C99 leaves it open) */
+        *(void **)&c->inst = sym(c, "fmi2Instantiate");
+        *(void **)&c->free_ = sym(c, "fmi2FreeInstance");
+        *(void **)&c->setup = sym(c, "fmi2SetupExperiment");
+        *(void **)&c->enter = sym(c, "fmi2EnterInitializationMode");
+        *(void **)&c->exit_ = sym(c, "fmi2ExitInitializationMode");
+        *(void **)&c->term = sym(c, "fmi2Terminate");
+        *(void **)&c->get = sym(c, "fmi2GetReal");
+        *(void **)&c->set = sym(c, "fmi2SetReal");
+        *(void **)&c->seti = sym(c, "fmi2SetInteger");
+        *(void **)&c->setb = sym(c, "fmi2SetBoolean");
+        *(void **)&c->step = sym(c, "fmi2DoStep");
+    }
+    fclose(f);
+    data = (double *)calloc((size_t)(nsteps + 1) * (size_t)(ncols ? ncols : 1), sizeof(double));
+    if (!data) return 2;
+    for (rep = 0; rep < nrep; rep++) {
+        const long long t0_ns = llround(t0 * 1e9), h_ns = llround(h * 1e9);
+        double w0 = now(), w1, w2;
+        for (i = 0; i < nc; i++) { /* instantiate, parameters, initialisation mode */
+            Comp *c = &comp[i];
+            c->c = c->inst(c->name, fmi2CoSimulation, c->guid, c->uri, &cb, fmi2False, fmi2False);
+            if (!c->c) fail(c, "fmi2Instantiate", t0);
+            for (j = 0; j < c->np; j++) {
+                fmi2Status s;
+                if (c->ptype[j] == 0) s = c->set(c->c, &c->pvr[j], 1, &c->pval[j]);
+                else {
+                    fmi2Integer v = (fmi2Integer)c->pval[j];
+                    s = c->ptype[j] == 1 ? c->seti(c->c, &c->pvr[j], 1, &v) : c->setb(c->c, &c->pvr[j], 1, &v);
+                }
+                if (s > fmi2Warning) fail(c, "fmi2Set (parameter)", t0);
+            }
+        }
+        for (i = 0; i < nc; i++) {
+            if (comp[i].setup(comp[i].c, fmi2False, 0.0, t0, fmi2False, 0.0) > fmi2Warning) fail(&comp[i], "fmi2SetupExperiment", t0);
+            if (comp[i].enter(comp[i].c) > fmi2Warning) fail(&comp[i], "fmi2EnterInitializationMode", t0);
+        }
+        for (j = 0; j < 2; j++) /* propagate initial values (outputs -> inputs) in order */
+            for (i = 0; i < nc; i++) transfer(comp, i, t0);
+        for (i = 0; i < nc; i++)
+            if (comp[i].exit_(comp[i].c) > fmi2Warning) fail(&comp[i], "fmi2ExitInitializationMode", t0);
+        w1 = now();
+        record(comp, nc, data, t0);
+        for (k = 0; k < nsteps; k++) {
+            double t, hk = h;
+            if (clk) { /* libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k */
+                t = (double)(t0_ns + k * h_ns) / 1e9;
+                hk = (double)(t0_ns + (k + 1) * h_ns) / 1e9 - t;
+            } else {
+                t = t0 + (double)k * h;
+            }
+            if (alg == 1) { /* Jacobi: all inputs from the outputs at t, then all step */
+                for (i = 0; i < nc; i++) transfer(comp, i, t);
+                for (i = 0; i < nc; i++)
+                    if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
+            } else { /* Gauss-Seidel: each takes the latest outputs just before its own step */
+                for (i = 0; i < nc; i++) {
+                    transfer(comp, i, t);
+                    if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
+                }
+            }
+            record(comp, nc, data + (size_t)(k + 1) * (size_t)ncols, t + hk);
+        }
+        w2 = now();
+        for (i = 0; i < nc; i++) {
+            comp[i].term(comp[i].c);
+            comp[i].free_(comp[i].c);
+        }
+        if (w2 - w1 < best) best = w2 - w1;
+        if (w1 - w0 < setup_best) setup_best = w1 - w0;
+    }
+    f = fopen(argv[2], "wb");
+    if (!f || fwrite(data, sizeof(double), (size_t)(nsteps + 1) * (size_t)ncols, f) != (size_t)(nsteps + 1) * (size_t)ncols) {
+        perror(argv[2]);
+        return 2;
+    }
+    fclose(f);
+    free(data);
+    printf("loop_s %.9f\nsetup_s %.9f\n", best, setup_best);
+    return 0;
+}
