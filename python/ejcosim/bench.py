@@ -4,8 +4,8 @@
   where outputs are computed on demand, fmi2GetReal of them); the ctypes call overhead, measured
   on fmi2GetRealStatus, is printed and subtracted; best of 3;
 - the wall time and real-time factor of a 10 s open-loop plant run through fmpy;
-- the wall time and real-time factor of the 10 s closed-loop PTP run under the fmpy master, and
-  the share of it spent in the master itself (the loop's time less the FMUs' own costs).
+- the closed-loop PTP run under the fmpy master against the C harness tests/c/closed_loop_harness.c
+  (same FMUs, same calls), interleaved: wall times, real-time factor, ratio, and callgrind counts.
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ from .fmu import FMU
 
 ROOT = Path(__file__).resolve().parents[2]
 H = 0.00025
+#: The C closed-loop master, the floor of the fmpy master's cost.
+HARNESS = ROOT / "tests" / "c" / "closed_loop_harness.c"
 
 
 def _best(fn, repeat: int = 5) -> float:
@@ -175,18 +177,84 @@ def _callgrind_per_step(exe: Path, args: list[str], options: list[str], d: Path)
     return (counts[1] - counts[0]) / 2000
 
 
-def closed_loop_run(stop: float = 10.0) -> dict[str, float]:
-    """Best of 3 of the closed-loop PTP run (default parameters) under the fmpy master."""
+#: What the closed-loop benchmarks record (as the experiments do): the tool tip and the command.
+CLOSED_LOOP_OUTPUTS = ("ElasticJointRobot.p_tip", "MotionController.u")
+
+
+def closed_loop_vs_harness(stop: float = 10.0, repeat: int = 5) -> dict[str, float] | None:
+    """The fmpy master against tests/c/closed_loop_harness.c on the same FMUs and plan, runs
+    interleaved (harness, master, harness, …) so that both see the same machine load; best of
+    ``repeat`` each. Keys: ``master_loop_s``, ``master_setup_s``, ``harness_loop_s``,
+    ``harness_setup_s`` (s), ``ratio`` (master stepping / harness stepping), ``identical`` (the
+    harness's recorded outputs equal the master's bit for bit). None without gcc."""
+    import shutil
+    import subprocess
+    import tempfile
+
     from .master import default_system
 
-    best = None
-    for _ in range(3):
-        m = default_system()
-        m.run(stop, {}, ["ElasticJointRobot.p_tip", "MotionController.u"])
-        if best is None or m.timing["loop_s"] < best["loop_s"]:
-            best = dict(m.timing)
-    assert best is not None
+    if not shutil.which("gcc"):
+        return None
+    best: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        exe = build_c_program(Path(d), "closed_loop_harness", [HARNESS])
+        columns = default_system().write_plan(Path(d) / "plan.txt", Path(d) / "fmus", stop, {},
+                                              list(CLOSED_LOOP_OUTPUTS))
+        identical = True
+        for _ in range(repeat):
+            r = subprocess.run([str(exe), str(Path(d) / "plan.txt"), str(Path(d) / "out.bin")], check=True,
+                               capture_output=True, text=True)
+            h = dict((k, float(v)) for k, v in (line.split() for line in r.stdout.splitlines()))
+            m = default_system()
+            res = m.run(stop, {}, list(CLOSED_LOOP_OUTPUTS))
+            c = np.fromfile(Path(d) / "out.bin").reshape(-1, len(columns))
+            identical &= all(np.array_equal(res[n], c[:, j]) for j, n in enumerate(columns))
+            for key, v in (("harness_loop_s", h["loop_s"]), ("harness_setup_s", h["setup_s"]),
+                           ("master_loop_s", m.timing["loop_s"]), ("master_setup_s", m.timing["setup_s"])):
+                best[key] = min(best.get(key, v), v)
+    best["ratio"] = best["master_loop_s"] / best["harness_loop_s"]
+    best["identical"] = identical
     return best
+
+
+def closed_loop_instructions() -> dict[str, float] | None:
+    """Machine instructions per closed-loop step (callgrind, deterministic): the fmpy master
+    (python -m ejcosim.bench --master-run) and the C harness on the same plan, each as the
+    difference of a 0.5 s and a 0.25 s PTP run over 1000 steps (start-up cancels). Keys
+    ``master``, ``harness``, ``ratio``. None without gcc or valgrind."""
+    import os
+    import re
+    import shutil
+    import subprocess
+    import sys as _sys
+    import tempfile
+
+    from .master import default_system
+
+    if not (shutil.which("gcc") and shutil.which("valgrind")):
+        return None
+
+    def count(cmd: list[str], out: Path) -> int:
+        env = dict(os.environ, PYTHONHASHSEED="0")  # str hashing (dict layout) fixed: deterministic
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *cmd], check=True,
+                       capture_output=True, env=env)
+        total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+        return int(total.group(1)) if total else 0
+
+    with tempfile.TemporaryDirectory() as d:
+        exe = build_c_program(Path(d), "closed_loop_harness", [HARNESS])
+        res = {}
+        for who in ("harness", "master"):
+            n = []
+            for stop in (0.25, 0.5):
+                plan = Path(d) / f"plan{stop}.txt"
+                default_system().write_plan(plan, Path(d) / "fmus", stop, {}, list(CLOSED_LOOP_OUTPUTS))
+                cmd = ([str(exe), str(plan), str(Path(d) / "out.bin")] if who == "harness" else
+                       [_sys.executable, "-m", "ejcosim.bench", "--master-run", str(stop)])
+                n.append(count(cmd, Path(d) / f"cg.{who}.{stop}"))
+            res[who] = (n[1] - n[0]) / 1000
+    res["ratio"] = res["master"] / res["harness"]
+    return res
 
 
 def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
@@ -210,7 +278,13 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 
 def main() -> int:
-    """Run the benchmarks and print their figures."""
+    """Run the benchmarks and print their figures (``--master-run STOP``: only one closed-loop
+    run of STOP s under the fmpy master, for :func:`closed_loop_instructions`)."""
+    if len(sys.argv) == 3 and sys.argv[1] == "--master-run":
+        from .master import default_system
+
+        default_system().run(float(sys.argv[2]), {}, list(CLOSED_LOOP_OUTPUTS))
+        return 0
     fmus = ROOT / "fmus"
     plant = fmus / "ElasticJointRobot.fmu"
     c = plant_step_cost(plant)
@@ -234,14 +308,19 @@ def main() -> int:
             print(f"{model}: {ins['scalar']:,.0f} instructions per step in the FMU (callgrind; set every "
                   f"input, step, get every output, one call per scalar; target {target}); batched calls "
                   f"{ins['batched']:,.0f}; whole bench_step program {ins['program']:,.0f}")
-    cl = closed_loop_run()
-    wall = cl["loop_s"] + cl["setup_s"]
-    fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]
-    print(f"closed loop (PTP, Gauss-Seidel, fmpy master): 10 s simulated in {wall:.2f} s wall "
-          f"(set-up {cl['setup_s']:.2f} s, stepping {cl['loop_s']:.2f} s): real-time factor "
-          f"{10 / wall:.1f}x ({10 / cl['loop_s']:.1f}x stepping only); the FMUs' own work "
-          f"{fmu_s:.2f} s, the master {100 * (1 - fmu_s / cl['loop_s']):.0f} % of the stepping time "
-          f"(target >= 10x, goal 20x)")
+    cl = closed_loop_vs_harness()
+    if cl is not None:
+        wall = cl["master_loop_s"] + cl["master_setup_s"]
+        print(f"closed loop (10 s PTP, Gauss-Seidel), best of 5, interleaved in one run: fmpy master "
+              f"stepping {cl['master_loop_s']:.3f} s + set-up {cl['master_setup_s']:.3f} s = {wall:.3f} s: "
+              f"real-time factor {10 / wall:.1f}x ({10 / cl['master_loop_s']:.1f}x stepping only; target "
+              f">= 25x); C harness (tests/c/closed_loop_harness.c, same FMUs and calls) stepping "
+              f"{cl['harness_loop_s']:.3f} s ({10 / cl['harness_loop_s']:.1f}x); master / harness "
+              f"{cl['ratio']:.2f} (target <= 1.25); results bit-identical: {cl['identical']}")
+    ins = closed_loop_instructions()
+    if ins is not None:
+        print(f"closed loop, instructions per step (callgrind, PTP): fmpy master {ins['master']:,.0f}, "
+              f"C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f}")
     from .identification.cli import bench as identification_bench
 
     identification_bench()

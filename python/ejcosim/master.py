@@ -473,6 +473,68 @@ class Master:
         return [p[:-1] for p in plan], flush, [r[:-1] for r in recorders], keep
 
 
+    # ------------------------------------------------------------------ C harness plan
+
+    def write_plan(self, path: str | Path, unzip_dir: str | Path, stop_time: float,
+                   parameters: Mapping[str, Mapping[str, Any]] | None = None, outputs: Iterable[str] = (),
+                   start_time: float = 0.0) -> list[str]:
+        """Write the plan of :meth:`run` for tests/c/closed_loop_harness.c: the same components
+        (extracted into ``unzip_dir``), parameters, initialisation transfers and per-step FMI
+        calls on the same value references, so that the harness calls exactly what this master
+        calls (the file format is in the harness). Returns the result's column names."""
+        from fmpy import extract
+
+        h = self.step
+        n_steps = int(round((stop_time - start_time) / h))
+        comps = self._load(parameters or {})
+        try:
+            self._wire(comps)
+            columns = self._recorders(comps, outputs)
+            ordered = [comps[n] for n in self.order]
+            pos = {c.name: i for i, c in enumerate(ordered)}
+            plan, flush, recorders, keep = self._plan(ordered, pos, self.algorithm == "jacobi",
+                                                      min(n_steps, _CHUNK))
+            lines = [f"{len(ordered)} {int(self.algorithm == 'jacobi')} {int(self.clock == 'ns')} "
+                     f"{start_time!r} {h!r} {n_steps} {len(columns)}"]
+            for i, c in enumerate(ordered):
+                md = c.fmu.md
+                d = Path(extract(str(c.fmu.path), unzipdir=str(Path(unzip_dir) / c.name)))
+                so = d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+                lines.append(f"{c.name} {so} {md.guid} {(d / 'resources').as_uri()}")
+                sets = []
+                for var, value in (parameters or {}).get(c.name, {}).items():
+                    values = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+                    for n, v in zip(c.fmu.names(var), values, strict=True):
+                        kind = {"Real": 0, "Integer": 1, "Boolean": 2}[c.fmu.variables[n].type]
+                        sets.append(f"{kind} {c.fmu.variables[n].vr} {float(v)!r}")
+                lines.append(f"{len(sets)} " + " ".join(sets))
+                _, _, _, _, in_vr, _, _, _, rb, groups = plan[i]
+                g_txt = []
+                for _, _, svr, _, _, _, src in groups:
+                    n_conn = next(len(g[1]) for g in c.groups if g[0] is src)  # without the extras
+                    g_txt.append(f"{pos[src.name]} {n_conn} {len(svr)} " + " ".join(map(str, svr)))
+                lines.append(f"{len(in_vr)} " + " ".join(map(str, in_vr)) + f" {int(rb > 0)} {len(groups)} "
+                             + " ".join(g_txt))
+                rec = [vr for r in recorders if r[0] is c for vr in r[3]]
+                lines.append(f"{len(rec)} " + " ".join(map(str, rec)))
+                lines.append(f"{c.rec_n} {c.rec_col} " + " ".join(map(str, c.rec_vr)))
+            # flush: buffer (component index, 0 = its input history, 1 = its recorder), column, result
+            # column, row shift
+            where = {}
+            for i in range(len(ordered)):
+                where[id(keep[i])] = (i, 0)
+            for j, r in enumerate(recorders):
+                where[id(keep[len(ordered) + j])] = (pos[r[0].name], 1)
+            lines.append(f"{len(flush)} " + " ".join(
+                f"{where[id(b)][0]} {where[id(b)][1]} {off} {col} {shift}" for b, off, col, shift in flush))
+            del keep
+        finally:
+            for c in comps.values():
+                c.fmu.free()
+        Path(path).write_text("\n".join(lines) + "\n")
+        return columns
+
+
 def write_csv(result: np.ndarray, path: str | Path) -> Path:
     """Write a result array as CSV (header = field names); complete or not written at all."""
     path = Path(path)

@@ -11,8 +11,16 @@
  *         then per component, in step order:
  *           name so_path guid resource_uri
  *           nparams { type(0 Real, 1 Integer, 2 Boolean) vr value }
- *           nin { dst_vr }   ngroups { src_index n { src_vr } }   nrec col { rec_vr }
- *         (the groups fill the input values in order: group g's n values follow group g-1's).
+ *           nin { dst_vr } history(0/1) ngroups { src_index n_connected n { src_vr } }
+ *           nextra { vr }                 outputs read by one extra fmi2GetReal per step
+ *           nrec col { vr }               all recorded outputs (read at t0 and at the end)
+ *         and last the result columns carried by transfers and extra gets:
+ *           nflush { component buffer(0 input history, 1 extra gets) column result_column shift }
+ *         A group's first n_connected values are the destination's inputs (they follow the
+ *         previous group's values); the rest are recorded outputs fetched with them. With
+ *         history, each step's inputs go to a new row of the component's history buffer (the
+ *         master's chunked buffers), from which the recorded columns are copied at the end
+ *         (row k + shift: shift 1 for values fetched after their source's step).
  *   OUT   binary file: (nsteps + 1) rows of ncols doubles, the recorded outputs (row-major).
  *   REPEAT runs of the whole simulation (instantiate ... free); the best stepping time is printed.
  * Prints "loop_s <seconds>" (best stepping time, wall clock) and "setup_s <seconds>".
@@ -36,7 +44,8 @@
 /** One source group of a component's inputs: one fmi2GetReal of `n` outputs of component `src`. */
 typedef struct Group {
     int src;                     /**< index of the source component (step order) */
-    size_t n;                    /**< number of values */
+    size_t nconn;                /**< values that are the destination's inputs (the first ones) */
+    size_t n;                    /**< number of values fetched (inputs, then recorded outputs) */
     fmi2ValueReference vr[MAXV]; /**< the source's output value references */
     int off;                     /**< offset of the values in the destination's input buffer */
 } Group;
@@ -66,9 +75,15 @@ typedef struct Comp {
     double pval[MAXP];              /**< their values */
     size_t nin;                     /**< connected Real inputs */
     fmi2ValueReference in_vr[MAXV]; /**< their value references */
-    double in_val[MAXV];            /**< their values (filled by the groups' gets) */
+    double in_val[MAXV];            /**< their values at initialisation (filled by the groups' gets) */
+    int hist;                       /**< 1: each step's fetched values go to a new row of hbuf */
+    int width;                      /**< values fetched per step (all groups, extras included) */
+    double *hbuf;                   /**< fetched values: nsteps rows of width (1 row if !hist) */
     int ng;                         /**< number of source groups */
     Group g[MAXG];                  /**< the source groups */
+    size_t nx;                      /**< outputs read by an extra fmi2GetReal per step */
+    fmi2ValueReference x_vr[MAXV];  /**< their value references */
+    double *xbuf;                   /**< their values: nsteps rows of nx */
     size_t nrec;                    /**< recorded outputs */
     int rec_col;                    /**< their first column in the result */
     fmi2ValueReference rec_vr[MAXV]; /**< their value references */
@@ -131,16 +146,30 @@ static void fail(const Comp *c, const char *call, double t)
     exit(1);
 }
 
-/** Inputs of component i from the current outputs of its sources, then one fmi2SetReal. */
-static void transfer(Comp *comp, int i, double t)
+/** Initial inputs of component i from the current outputs of its sources, then one fmi2SetReal. */
+static void transfer_initial(Comp *comp, int i, double t)
 {
     Comp *c = &comp[i];
+    int g, off = 0;
+    for (g = 0; g < c->ng; g++) {
+        Comp *s = &comp[c->g[g].src];
+        if (s->get(s->c, c->g[g].vr, c->g[g].nconn, c->in_val + off) > fmi2Warning) fail(s, "fmi2GetReal", t);
+        off += (int)c->g[g].nconn;
+    }
+    if (c->nin && c->set(c->c, c->in_vr, c->nin, c->in_val) > fmi2Warning) fail(c, "fmi2SetReal", t);
+}
+
+/** Step k's inputs of component i (with the recorded outputs fetched along), one fmi2SetReal. */
+static void transfer(Comp *comp, int i, long k, double t)
+{
+    Comp *c = &comp[i];
+    double *row = c->hbuf + (c->hist ? (size_t)k * (size_t)c->width : 0);
     int g;
     for (g = 0; g < c->ng; g++) {
         Comp *s = &comp[c->g[g].src];
-        if (s->get(s->c, c->g[g].vr, c->g[g].n, c->in_val + c->g[g].off) > fmi2Warning) fail(s, "fmi2GetReal", t);
+        if (s->get(s->c, c->g[g].vr, c->g[g].n, row + c->g[g].off) > fmi2Warning) fail(s, "fmi2GetReal", t);
     }
-    if (c->nin && c->set(c->c, c->in_vr, c->nin, c->in_val) > fmi2Warning) fail(c, "fmi2SetReal", t);
+    if (c->nin && c->set(c->c, c->in_vr, c->nin, row) > fmi2Warning) fail(c, "fmi2SetReal", t);
 }
 
 /** Recorded outputs of every component into row `row` of the result. */
@@ -154,12 +183,15 @@ static void record(Comp *comp, int nc, double *row, double t)
 
 int main(int argc, char **argv)
 {
-    static Comp comp[MAXC]; /* large; not on the stack (main's only instance, not shared state) */
+    Comp *comp = (Comp *)calloc(MAXC, sizeof *comp);                   /* the components */
+    int(*flush)[5] = (int(*)[5])calloc(MAXC * MAXV, sizeof *flush); /* the plan's flush entries */
+    int nflush;
     const fmi2CallbackFunctions cb = {logger, alloc, free, NULL, NULL};
     FILE *f;
     int nc, alg, clk, ncols, i, j, rep, nrep = argc > 3 ? atoi(argv[3]) : 1;
     long nsteps, k;
     double t0, h, best = HUGE_VAL, setup_best = HUGE_VAL, *data;
+    if (!comp || !flush) return 2;
     if (argc < 3) {
         fprintf(stderr, "usage: closed_loop_harness PLAN OUT [REPEAT]\n");
         return 2;
@@ -191,15 +223,24 @@ int main(int argc, char **argv)
         }
         c->nin = rd_count(f, MAXV);
         for (j = 0; j < (int)c->nin; j++) rd(f, "%u", &c->in_vr[j]);
+        rd(f, "%d", &c->hist);
         c->ng = (int)rd_count(f, MAXG);
         for (j = 0; j < c->ng; j++) {
             size_t m;
             rd(f, "%d", &c->g[j].src);
+            if (c->g[j].src < 0 || c->g[j].src >= nc) {
+                fprintf(stderr, "closed_loop_harness: group source %d out of range\n", c->g[j].src);
+                return 2;
+            }
+            c->g[j].nconn = rd_count(f, MAXV);
             c->g[j].n = rd_count(f, MAXV);
             for (m = 0; m < c->g[j].n; m++) rd(f, "%u", &c->g[j].vr[m]);
             c->g[j].off = off;
             off += (int)c->g[j].n;
         }
+        c->width = off;
+        c->nx = rd_count(f, MAXV);
+        for (j = 0; j < (int)c->nx; j++) rd(f, "%u", &c->x_vr[j]);
         c->nrec = rd_count(f, MAXV);
         rd(f, "%d", &c->rec_col);
         for (j = 0; j < (int)c->nrec; j++) rd(f, "%u", &c->rec_vr[j]);
@@ -221,9 +262,29 @@ int main(int argc, char **argv)
         *(void **)&c->setb = sym(c, "fmi2SetBoolean");
         *(void **)&c->step = sym(c, "fmi2DoStep");
     }
+    nflush = (int)rd_count(f, MAXC * MAXV);
+    for (j = 0; j < nflush; j++) {
+        int *fl = flush[j];
+        rd(f, "%d", &fl[0]);
+        rd(f, "%d", &fl[1]);
+        rd(f, "%d", &fl[2]);
+        rd(f, "%d", &fl[3]);
+        rd(f, "%d", &fl[4]);
+        if (fl[0] < 0 || fl[0] >= nc || fl[3] < 0 || fl[3] >= ncols || fl[2] < 0 ||
+            fl[2] >= (fl[1] ? (int)comp[fl[0]].nx : comp[fl[0]].width)) {
+            fprintf(stderr, "closed_loop_harness: flush entry %d out of range\n", j);
+            return 2;
+        }
+    }
     fclose(f);
     data = (double *)calloc((size_t)(nsteps + 1) * (size_t)(ncols ? ncols : 1), sizeof(double));
     if (!data) return 2;
+    for (i = 0; i < nc; i++) {
+        Comp *c = &comp[i];
+        c->hbuf = (double *)calloc((size_t)(c->hist ? nsteps : 1) * (size_t)(c->width ? c->width : 1), sizeof(double));
+        c->xbuf = (double *)calloc((size_t)nsteps * (c->nx ? c->nx : 1), sizeof(double));
+        if (!c->hbuf || !c->xbuf) return 2;
+    }
     for (rep = 0; rep < nrep; rep++) {
         const long long t0_ns = llround(t0 * 1e9), h_ns = llround(h * 1e9);
         double w0 = now(), w1, w2;
@@ -246,7 +307,7 @@ int main(int argc, char **argv)
             if (comp[i].enter(comp[i].c) > fmi2Warning) fail(&comp[i], "fmi2EnterInitializationMode", t0);
         }
         for (j = 0; j < 2; j++) /* propagate initial values (outputs -> inputs) in order */
-            for (i = 0; i < nc; i++) transfer(comp, i, t0);
+            for (i = 0; i < nc; i++) transfer_initial(comp, i, t0);
         for (i = 0; i < nc; i++)
             if (comp[i].exit_(comp[i].c) > fmi2Warning) fail(&comp[i], "fmi2ExitInitializationMode", t0);
         w1 = now();
@@ -260,18 +321,28 @@ int main(int argc, char **argv)
                 t = t0 + (double)k * h;
             }
             if (alg == 1) { /* Jacobi: all inputs from the outputs at t, then all step */
-                for (i = 0; i < nc; i++) transfer(comp, i, t);
+                for (i = 0; i < nc; i++) transfer(comp, i, k, t);
                 for (i = 0; i < nc; i++)
                     if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
             } else { /* Gauss-Seidel: each takes the latest outputs just before its own step */
                 for (i = 0; i < nc; i++) {
-                    transfer(comp, i, t);
+                    transfer(comp, i, k, t);
                     if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
                 }
             }
-            record(comp, nc, data + (size_t)(k + 1) * (size_t)ncols, t + hk);
+            for (i = 0; i < nc; i++) /* outputs no transfer carries */
+                if (comp[i].nx && comp[i].get(comp[i].c, comp[i].x_vr, comp[i].nx, comp[i].xbuf + (size_t)k * comp[i].nx) > fmi2Warning)
+                    fail(&comp[i], "fmi2GetReal", t + hk);
         }
         w2 = now();
+        for (j = 0; j < nflush; j++) { /* the recorded columns from the buffers */
+            const int *fl = flush[j];
+            const Comp *c = &comp[fl[0]];
+            const double *b = fl[1] ? c->xbuf : c->hbuf;
+            const size_t w = fl[1] ? c->nx : (size_t)c->width;
+            for (k = 0; k < nsteps; k++) data[(size_t)(k + fl[4]) * (size_t)ncols + (size_t)fl[3]] = b[(size_t)k * w + (size_t)fl[2]];
+        }
+        record(comp, nc, data + (size_t)nsteps * (size_t)ncols, t0 + (double)nsteps * h);
         for (i = 0; i < nc; i++) {
             comp[i].term(comp[i].c);
             comp[i].free_(comp[i].c);
@@ -285,7 +356,13 @@ int main(int argc, char **argv)
         return 2;
     }
     fclose(f);
+    for (i = 0; i < nc; i++) {
+        free(comp[i].hbuf);
+        free(comp[i].xbuf);
+    }
     free(data);
+    free(flush);
+    free(comp);
     printf("loop_s %.9f\nsetup_s %.9f\n", best, setup_best);
     return 0;
 }
