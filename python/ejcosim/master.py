@@ -45,6 +45,14 @@ ROOT = Path(__file__).resolve().parents[2]
 STEP = 0.00025
 #: Steps per history buffer of the hot loop (rows flushed into the result at once).
 _CHUNK = 4096
+#: Pointer to double, the type of the hot loop's fixed value-buffer arguments.
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _double_p(address: int) -> Any:
+    """A POINTER(c_double) to ``address``."""
+    return ctypes.cast(address, _DOUBLE_P)
+
 
 
 class MasterError(RuntimeError):
@@ -79,6 +87,7 @@ class _Component:
     set: Any = None  #: raw fmi2SetReal
     step: Any = None  #: raw fmi2DoStep
     group_dst: list[list[int]] = field(default_factory=list)  #: destination vrs of each group
+    fast_handle: Any = None  #: the fmi2Component as a POINTER(c_char), for the hot loop
 
 
 def _call_error(comp: _Component, call: str, t: float) -> MasterError:
@@ -152,6 +161,8 @@ class Master:
             comp.set = comp.fmu.raw("fmi2SetReal")
             comp.step = comp.fmu.raw("fmi2DoStep")
             comp.handle = comp.fmu.handle
+            # the same pointer as a pointer type: cheaper for ctypes to pass than a c_void_p
+            comp.fast_handle = ctypes.cast(comp.handle, ctypes.POINTER(ctypes.c_char))
         per_dst: dict[str, list[tuple[str, list[int], list[int]]]] = {n: [] for n in comps}
         for c in self.connections:
             src, dst = comps[c.src].fmu, comps[c.dst].fmu
@@ -334,7 +345,7 @@ class Master:
         times, steps = self.time_sequence(t0, n_steps)
         t_list = times.tolist()
         h_list = None if self.clock == "float" else steps.tolist()
-        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t0), ctypes.c_int(1)
+        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t0), 1  # one: fmi2True
         chunk = min(n_steps, _CHUNK)
         plan, flush, recorders, keep = self._plan(ordered, pos, jacobi, chunk)
 
@@ -444,12 +455,16 @@ class Master:
             rows = chunk if hist else 1
             buf = np.zeros((rows, max(width, 1)))
             base = buf.ctypes.data
-            p_in = ctypes.c_void_p(base)
+            # Argument types chosen for the cost of ctypes' conversion (callgrind: ~5.2k instructions
+            # per call with c_void_p handles and c_size_t counts, ~4.4k with pointer-typed handles,
+            # Python ints as counts and pointers into fixed buffers): moving pointers (history
+            # rows) are c_void_p, set per step.
+            p_in = ctypes.c_void_p(base) if hist else _double_p(base)
             gl, off = [], 0
             for src, s_vrs, _ in layout:
-                ptr = p_in if off == 0 else ctypes.c_void_p(base + 8 * off)
-                gl.append((src.get, src.handle, (ctypes.c_uint * len(s_vrs))(*s_vrs),
-                           ctypes.c_size_t(len(s_vrs)), ptr, 8 * off, src))
+                ptr = p_in if off == 0 else (ctypes.c_void_p if hist else _double_p)(base + 8 * off)
+                gl.append((src.get, src.fast_handle, (ctypes.c_uint * len(s_vrs))(*s_vrs),
+                           len(s_vrs), ptr, 8 * off, src))
                 if hist:
                     at_tk = jacobi or pos[src.name] >= i  # fetched before the source's own step
                     for j, vr in enumerate(s_vrs):
@@ -457,15 +472,15 @@ class Master:
                             flush.append((buf, off + j, wanted[(src.name, vr)], 0 if at_tk else 1))
                 off += len(s_vrs)
             in_vr = (ctypes.c_uint * n_in)(*[vr for _, _, d in layout for vr in d])
-            plan.append((c, c.handle, c.step, c.set, in_vr, ctypes.c_size_t(n_in) if n_in else None, p_in,
+            plan.append((c, c.fast_handle, c.step, c.set, in_vr, n_in if n_in else None, p_in,
                          base, 8 * width if hist else 0, gl, buf))
         recorders = []
         for c in ordered:
             vrs = extra.get(c.name, [])
             if vrs:
                 buf = np.zeros((chunk, len(vrs)))
-                recorders.append((c, c.get, c.handle, (ctypes.c_uint * len(vrs))(*vrs),
-                                  ctypes.c_size_t(len(vrs)), ctypes.c_void_p(buf.ctypes.data),
+                recorders.append((c, c.get, c.fast_handle, (ctypes.c_uint * len(vrs))(*vrs),
+                                  len(vrs), ctypes.c_void_p(buf.ctypes.data),
                                   buf.ctypes.data, 8 * len(vrs), buf))
                 flush += [(buf, j, wanted[(c.name, vr)], 1) for j, vr in enumerate(vrs)]
         # the buffers (the tuples' last elements) must outlive the loop: returned in ``keep``
