@@ -142,7 +142,7 @@ static int settable(const FMUInstance *inst, const FMUVariable *var)
 }
 
 /** Shared body of fmi2GetReal/Integer/Boolean. */
-static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
+static inline fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
                              size_t nvr, void *value)
 {
     size_t i;
@@ -168,7 +168,7 @@ static fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, 
 }
 
 /** Shared body of fmi2SetReal/Integer/Boolean; all values are checked before any is stored. */
-static fmi2Status set_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
+static inline fmi2Status set_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
                              size_t nvr, const void *value)
 {
     size_t i;
