@@ -138,6 +138,104 @@ def _drop_null_checks(code: str) -> str:
     return code
 
 
+_STMT = re.compile(r"^  (a\d+|res\[\d+\]\[\d+\])=(.*);$")
+_VAR = re.compile(r"\ba\d+\b")
+
+
+def _reorder_for_registers(code: str) -> str:
+    """Re-emit each generated function body in an order that keeps few values alive.
+
+    CasADi emits the operations of an SX function in its own topological order, reusing a few
+    hundred local variables; the straight-line C is compiled in that order (GCC does not schedule
+    before register allocation on x86), and with some 100 values alive at a time most of the
+    instructions of the dynamics were spills and reloads. Here each function body is parsed into
+    its expression DAG and written again depth-first from each result in turn (operands with the
+    larger not-yet-emitted subexpression first, each input read just before its first use), every
+    value in a variable of its own; the library calls (sin, cos) come first. The operations and
+    their operands are exactly CasADi's, so the
+    results are bit-identical; only their order changes. Bodies with a statement of another form
+    than ``a=<expression of a's and arg[i][j]>;`` / ``res[i][j]=a;`` are left as they are.
+    """
+    out: list[str] = []
+    lines = code.split("\n")
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        out.append(line)
+        i += 1
+        if not re.match(r"^static int casadi_f\d+\(", line):
+            continue
+        j = i
+        while j < len(lines) and lines[j] != "}":
+            j += 1
+        out.extend(_reorder_body(lines[i:j]))
+        i = j
+    return "\n".join(out)
+
+
+def _reorder_body(body: list[str]) -> list[str]:
+    """The statements of one function body (see :func:`_reorder_for_registers`)."""
+    head = [ln for ln in body if ln.startswith("  (void)")]
+    decl = [ln for ln in body if ln.startswith("  casadi_real ")]
+    stmts = [ln for ln in body if ln not in head and ln not in decl]
+    if not stmts or stmts[-1] != "  return 0;":
+        return body
+    nodes: list[tuple[str, list[int]]] = []  # (template with {0}, {1}… for operands, operands)
+    cur: dict[str, int] = {}  # variable -> node holding its current value
+    results: list[tuple[str, int]] = []
+    for ln in stmts[:-1]:
+        m = _STMT.match(ln)
+        if not m:
+            return body
+        lhs, rhs = m.groups()
+        ops = [cur[v] for v in _VAR.findall(rhs) if v in cur]
+        if len(ops) != len(_VAR.findall(rhs)):
+            return body  # a variable read before it is written
+        k = iter(range(len(ops)))
+        template = _VAR.sub(lambda _: "{" + str(next(k)) + "}", rhs.replace("{", "{{").replace("}", "}}"))
+        if lhs.startswith("res"):
+            if template != "{0}":
+                return body
+            results.append((lhs, ops[0]))
+        else:
+            nodes.append((template, ops))
+            cur[lhs] = len(nodes) - 1
+    size: list[int] = []  # operations in each node's expression tree (shared ones counted once per use)
+    for template, ops in nodes:
+        size.append(1 + sum(size[o] for o in ops))
+    name: dict[int, str] = {}
+    emitted: list[str] = []
+
+    def emit(n: int) -> str:
+        stack = [(n, False)]
+        while stack:
+            node, ready = stack.pop()
+            if node in name:
+                continue
+            template, ops = nodes[node]
+            if ready:
+                name[node] = f"w{len(name)}"
+                emitted.append(f"  {name[node]}={template.format(*[name[o] for o in ops])};")
+                continue
+            stack.append((node, True))
+            # the larger operand first (pushed last), so that its value is alive for less long
+            for o in sorted(dict.fromkeys(ops), key=lambda o: size[o]):
+                if o not in name:
+                    stack.append((o, False))
+        return name[n]
+
+    # library calls (sin, cos) first: a call clobbers every floating-point register, so a call
+    # amid the arithmetic would force every value alive across it to the stack
+    for n, (template, _) in enumerate(nodes):
+        if re.match(r"^(sin|cos)\(", template):
+            emit(n)
+    for lhs, n in results:
+        emitted.append(f"  {lhs}={emit(n)};")
+    names = [name[n] for n in sorted(name, key=lambda n: int(name[n][1:]))]
+    decls = [f"  casadi_real {', '.join(names[k:k + 12])};" for k in range(0, len(names), 12)]
+    return head + decls + emitted + ["  return 0;"]
+
+
 def _make_helpers_static(code: str) -> str:
     """Give internal linkage to CasADi runtime helpers emitted without ``static``."""
     return re.sub(
@@ -227,6 +325,7 @@ def generate_sources() -> dict[str, str]:
     code = _make_helpers_static(code)
     if ASSUME_NONNULL:
         code = _drop_null_checks(code)
+        code = _reorder_for_registers(code)
     code = _void_unused_parameters(code)
     code = code.replace('#include <math.h>', f'#include <math.h>\n\n#include "{GEN_NAME}.h"', 1)
     _check_code(code)
