@@ -191,8 +191,8 @@ def _reorder_body(body: list[str]) -> list[str]:
         ops = [cur[v] for v in _VAR.findall(rhs) if v in cur]
         if len(ops) != len(_VAR.findall(rhs)):
             return body  # a variable read before it is written
-        k = iter(range(len(ops)))
-        template = _VAR.sub(lambda _: "{" + str(next(k)) + "}", rhs.replace("{", "{{").replace("}", "}}"))
+        parts = _VAR.split(rhs.replace("{", "{{").replace("}", "}}"))
+        template = "".join(p + (f"{{{j}}}" if j < len(ops) else "") for j, p in enumerate(parts))
         if lhs.startswith("res"):
             if template != "{0}":
                 return body
@@ -201,7 +201,7 @@ def _reorder_body(body: list[str]) -> list[str]:
             nodes.append((template, ops))
             cur[lhs] = len(nodes) - 1
     size: list[int] = []  # operations in each node's expression tree (shared ones counted once per use)
-    for template, ops in nodes:
+    for _, ops in nodes:
         size.append(1 + sum(size[o] for o in ops))
     name: dict[int, str] = {}
     emitted: list[str] = []
