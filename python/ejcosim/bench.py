@@ -42,10 +42,8 @@ def plant_step_cost(path: Path, n: int = 20000) -> dict[str, float]:
     with FMU(path) as f:
         f.initialize()
         hold = f.get("n_G") * f.get("tau_G") / f.get("e")
-        lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
-        step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
-        setr = type(lib.fmi2SetReal)(("fmi2SetReal", lib))
-        status = type(lib.fmi2GetReal)(("fmi2GetRealStatus", lib))
+        comp = f.handle
+        step, setr, status = f.raw("fmi2DoStep"), f.raw("fmi2SetReal"), f.raw("fmi2GetRealStatus")
         vr = (ctypes.c_uint * 6)(*f.vrs("u"))
         u = (ctypes.c_double * 6)(*hold)
         six = ctypes.c_size_t(6)
@@ -79,10 +77,8 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
     """Net µs per fmi2DoStep (plus one fmi2GetReal of all Real outputs if ``outputs``)."""
     with FMU(path) as f:
         f.initialize(**values)
-        lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
-        step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
-        get = type(lib.fmi2GetReal)(("fmi2GetReal", lib))
-        status = type(lib.fmi2GetReal)(("fmi2GetRealStatus", lib))
+        comp = f.handle
+        step, get, status = f.raw("fmi2DoStep"), f.raw("fmi2GetReal"), f.raw("fmi2GetRealStatus")
         outs = [v.vr for v in f.variables.values() if v.causality == "output" and v.type == "Real"]
         vr = (ctypes.c_uint * len(outs))(*outs)
         val = (ctypes.c_double * len(outs))()

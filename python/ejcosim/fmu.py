@@ -7,6 +7,7 @@ time kept as ``t0 + k·h`` and errors that name the instance, the FMI call and t
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
 import tempfile
@@ -41,6 +42,41 @@ def scalar_names(variables: Mapping[str, Any] | Iterable[str], name: str) -> lis
     return out
 
 
+@dataclass(frozen=True)
+class _Unpacked:
+    """An FMU file read once per process: its model description and extracted folder."""
+
+    md: Any  #: fmpy ModelDescription (read-only here)
+    directory: str  #: the extracted archive (removed at interpreter exit)
+
+
+#: Unpacked FMUs by (resolved path, modification time ns, size): a master that runs the same
+#: FMUs many times (sweeps, repeated runs) reads and extracts each archive once. The FMUs keep no
+#: global state, so instances may share one extracted binary.
+_UNPACKED: dict[tuple[str, int, int], _Unpacked] = {}
+
+
+def _unpack(path: Path) -> _Unpacked:
+    """The model description and extracted folder of the FMU at ``path`` (cached, see _UNPACKED)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    u = _UNPACKED.get(key)
+    if u is None:
+        md = read_model_description(str(path))
+        directory = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
+        if not _UNPACKED:
+            atexit.register(_remove_unpacked)
+        u = _UNPACKED[key] = _Unpacked(md, directory)
+    return u
+
+
+def _remove_unpacked() -> None:
+    """Remove the extracted folders (at interpreter exit)."""
+    for u in _UNPACKED.values():
+        shutil.rmtree(u.directory, ignore_errors=True)
+    _UNPACKED.clear()
+
+
 class FMUError(RuntimeError):
     """An FMI call failed; the message names the instance, the call and the FMU's log message."""
 
@@ -69,9 +105,10 @@ class FMU:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such FMU (run `make fmus`)")
-        self.md = read_model_description(str(self.path))
+        unpacked = _unpack(self.path)
+        self.md = unpacked.md
         self.name = name or self.md.coSimulation.modelIdentifier
-        self._dir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
+        self._dir = unpacked.directory
         self.variables: dict[str, Variable] = {
             v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
                              v.declaredType.unit if v.declaredType else v.unit, v.start)
@@ -249,7 +286,8 @@ class FMU:
         self.t0, self.k, self.h = 0.0, 0, 0.0
 
     def free(self) -> None:
-        """Terminate if possible, free the instance and remove the extracted files."""
+        """Terminate if possible and free the instance (the extracted files, shared by all
+        instances of the same FMU file in this process, are removed at interpreter exit)."""
         if self.slave is not None:
             try:
                 self.slave.terminate()
@@ -257,7 +295,6 @@ class FMU:
                 pass
             self.slave.freeInstance()
             self.slave = None
-            shutil.rmtree(self._dir, ignore_errors=True)
 
     def __enter__(self) -> FMU:
         return self
