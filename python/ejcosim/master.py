@@ -423,10 +423,10 @@ class Master:
         per-step gets of outputs no transfer carries: component, get, handle, vr array, count,
         pointer, base, row bytes), and ``keep``: the buffers, which must outlive the loop.
         """
-        wanted: dict[tuple[str, int], int] = {}
+        wanted: dict[tuple[str, int], list[int]] = {}  # (component, vr) -> result columns
         for c in ordered:
             for j, vr in enumerate(c.rec_vr):
-                wanted[(c.name, vr)] = c.rec_col + j
+                wanted.setdefault((c.name, vr), []).append(c.rec_col + j)
         carried = {(src.name, vr) for c in ordered for src, svr, *_ in c.groups for vr in svr}
         # recorded outputs no connection carries, by source: appended to one of its groups (the
         # last group of a destination, so that they follow the destination's inputs)
@@ -468,8 +468,8 @@ class Master:
                 if hist:
                     at_tk = jacobi or pos[src.name] >= i  # fetched before the source's own step
                     for j, vr in enumerate(s_vrs):
-                        if (src.name, vr) in wanted:
-                            flush.append((buf, off + j, wanted[(src.name, vr)], 0 if at_tk else 1))
+                        for col in wanted.get((src.name, vr), []):
+                            flush.append((buf, off + j, col, 0 if at_tk else 1))
                 off += len(s_vrs)
             in_vr = (ctypes.c_uint * n_in)(*[vr for _, _, d in layout for vr in d])
             plan.append((c, c.fast_handle, c.step, c.set, in_vr, n_in if n_in else None, p_in,
@@ -482,7 +482,7 @@ class Master:
                 recorders.append((c, c.get, c.fast_handle, (ctypes.c_uint * len(vrs))(*vrs),
                                   len(vrs), ctypes.c_void_p(buf.ctypes.data),
                                   buf.ctypes.data, 8 * len(vrs), buf))
-                flush += [(buf, j, wanted[(c.name, vr)], 1) for j, vr in enumerate(vrs)]
+                flush += [(buf, j, col, 1) for j, vr in enumerate(vrs) for col in wanted[(c.name, vr)]]
         # the buffers (the tuples' last elements) must outlive the loop: returned in ``keep``
         keep = [p[-1] for p in plan] + [r[-1] for r in recorders]
         return [p[:-1] for p in plan], flush, [r[:-1] for r in recorders], keep
