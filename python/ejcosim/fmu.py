@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import os
 import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -48,6 +49,7 @@ class _Unpacked:
 
     md: Any  #: fmpy ModelDescription (read-only here)
     directory: str  #: the extracted archive (removed at interpreter exit)
+    pid: int  #: the process that extracted it (a forked child that exits leaves it alone)
 
 
 #: Unpacked FMUs by (resolved path, modification time ns, size): a master that runs the same
@@ -66,14 +68,15 @@ def _unpack(path: Path) -> _Unpacked:
         directory = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
         if not _UNPACKED:
             atexit.register(_remove_unpacked)
-        u = _UNPACKED[key] = _Unpacked(md, directory)
+        u = _UNPACKED[key] = _Unpacked(md, directory, os.getpid())
     return u
 
 
 def _remove_unpacked() -> None:
     """Remove the extracted folders (at interpreter exit)."""
     for u in _UNPACKED.values():
-        shutil.rmtree(u.directory, ignore_errors=True)
+        if u.pid == os.getpid():
+            shutil.rmtree(u.directory, ignore_errors=True)
     _UNPACKED.clear()
 
 
