@@ -197,7 +197,7 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
     gather_inputs(m, &in);
     memcpy(stuck, m->s.st.stuck, sizeof stuck);
     ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
-    if (ej_rhs(&m->s.p, &in, x, lock, s, dx) != 0) return mc_not_pd(inst, m->s.p.pi, x + XL, "outputs");
+    if (ej_rhs_cached(&m->s.p, &in, x, lock, s, dx, &m->s.st.link) != 0) return mc_not_pd(inst, m->s.p.pi, x + XL, "outputs");
     ej_gear_torque(&m->s.p, x, tauG);
     for (i = 0; i < NJ; i++) {
         double th = x[XM + i];

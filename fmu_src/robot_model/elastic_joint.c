@@ -22,12 +22,11 @@ void ej_gear_torque(const EJParams *p, const double *x, double tauG[EJ_NJ])
     for (i = 0; i < EJ_NJ; i++) tauG[i] = gear_torque(p, x, i);
 }
 
-int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
-           double dx[EJ_NX])
+/** (1) motor side of dx/dt: th_M' and th_M'' (tauG: the gear torques at x). */
+static inline void motor_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ],
+                      const double s[EJ_NJ], const double tauG[EJ_NJ], double dx[EJ_NX])
 {
-    double M[RM_NJ * RM_NJ], h[RM_NJ], tauG[EJ_NJ], b[EJ_NJ];
     int i;
-    ej_gear_torque(p, x, tauG);
     for (i = 0; i < EJ_NJ; i++) { /* (1) motor side: m_M th''_M = e u - d_M th'_M - f_M sgn - n_G tau_G */
         double fr;
         if (lock[i]) {
@@ -39,25 +38,61 @@ int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock
         dx[EJ_XM + i] = x[EJ_WM + i];
         dx[EJ_WM + i] = (p->e[i] * in->u[i] - p->d_M[i] * x[EJ_WM + i] - fr - p->n_G[i] * tauG[i]) / p->m_M[i];
     }
-    /* (2) link side: M_L th''_L = tau_G + tau_dist - (c_L + g_L) - D_L th'_L */
+}
+
+/** (2) link side: th''_L into acc (rad/s^2) from M_L th''_L = tau_G + tau_dist - (c_L + g_L) - D_L th'_L. */
+static inline int link_accel(const EJParams *p, const EJInput *in, const double *x, const double tauG[EJ_NJ],
+                      double acc[EJ_NJ])
+{
+    double M[RM_NJ * RM_NJ], h[RM_NJ];
+    int i;
     rm_dynamics(x + EJ_XL, x + EJ_WL, p->pi, p->gravity, M, h);
-    for (i = 0; i < EJ_NJ; i++) b[i] = tauG[i] + in->tau_dist[i] - h[i] - p->d_L[i] * x[EJ_WL + i];
+    for (i = 0; i < EJ_NJ; i++) acc[i] = tauG[i] + in->tau_dist[i] - h[i] - p->d_L[i] * x[EJ_WL + i];
     if (la_cholesky(M, EJ_NJ) != 0) return -1;
-    la_cholesky_solve(M, EJ_NJ, b);
-    for (i = 0; i < EJ_NJ; i++) {
-        dx[EJ_XL + i] = x[EJ_WL + i];
-        dx[EJ_WL + i] = b[i];
-    }
+    la_cholesky_solve(M, EJ_NJ, acc);
     return 0;
 }
 
-/** One classical RK4 step of length dt from x to x1 with fixed friction modes. */
+int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
+           double dx[EJ_NX])
+{
+    double tauG[EJ_NJ];
+    int i;
+    ej_gear_torque(p, x, tauG);
+    motor_rhs(p, in, x, lock, s, tauG, dx);
+    if (link_accel(p, in, x, tauG, dx + EJ_WL) != 0) return -1;
+    for (i = 0; i < EJ_NJ; i++) dx[EJ_XL + i] = x[EJ_WL + i];
+    return 0;
+}
+
+int ej_rhs_cached(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ],
+                  const double s[EJ_NJ], double dx[EJ_NX], EJLinkCache *c)
+{
+    double tauG[EJ_NJ];
+    int i;
+    ej_gear_torque(p, x, tauG);
+    motor_rhs(p, in, x, lock, s, tauG, dx);
+    if (c->valid && memcmp(c->x, x, sizeof c->x) == 0 && memcmp(c->tau_dist, in->tau_dist, sizeof c->tau_dist) == 0) {
+        memcpy(dx + EJ_WL, c->acc, sizeof c->acc);
+    } else {
+        if (link_accel(p, in, x, tauG, dx + EJ_WL) != 0) return -1;
+        memcpy(c->x, x, sizeof c->x);
+        memcpy(c->tau_dist, in->tau_dist, sizeof c->tau_dist);
+        memcpy(c->acc, dx + EJ_WL, sizeof c->acc);
+        c->valid = 1;
+    }
+    for (i = 0; i < EJ_NJ; i++) dx[EJ_XL + i] = x[EJ_WL + i];
+    return 0;
+}
+
+/** One classical RK4 step of length dt from x to x1 with fixed friction modes (the first stage
+ * through the link-acceleration cache c if not NULL). */
 static int rk4(const EJParams *p, const EJInput *in, const double *x, double dt, const int *lock, const double *s,
-               double *x1)
+               double *x1, EJLinkCache *c)
 {
     double k1[EJ_NX], k2[EJ_NX], k3[EJ_NX], k4[EJ_NX], y[EJ_NX];
     int i;
-    if (ej_rhs(p, in, x, lock, s, k1)) return -1;
+    if (c ? ej_rhs_cached(p, in, x, lock, s, k1, c) : ej_rhs(p, in, x, lock, s, k1)) return -1;
     for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k1[i];
     if (ej_rhs(p, in, y, lock, s, k2)) return -1;
     for (i = 0; i < EJ_NX; i++) y[i] = x[i] + 0.5 * dt * k2[i];
@@ -167,7 +202,7 @@ int ej_substep_events(const EJParams *p, const EJInput *in, EJState *st, double 
         force = -1;
         for (i = 0; i < EJ_NJ; i++)
             if (lock[i]) st->x[EJ_WM + i] = 0.0;
-        if (rk4(p, in, st->x, rem, lock, s, x1)) return -1;
+        if (rk4(p, in, st->x, rem, lock, s, x1, locate_breakaway ? &st->link : NULL)) return -1;
         if (p->friction_model == 1)
             for (i = 0; i < EJ_NJ; i++) {
                 double w0 = st->x[EJ_WM + i] * s[i], w1 = x1[EJ_WM + i] * s[i], fr;
@@ -210,7 +245,7 @@ int ej_substep_events(const EJParams *p, const EJInput *in, EJState *st, double 
         events++;
         st->n_events++;
         if (frac > 0.0) {
-            if (rk4(p, in, st->x, frac * rem, lock, s, x1)) return -1;
+            if (rk4(p, in, st->x, frac * rem, lock, s, x1, locate_breakaway ? &st->link : NULL)) return -1;
             memcpy(st->x, x1, sizeof x1);
         }
         if (kbreak) { /* the motor starts sliding here */

@@ -45,11 +45,24 @@ typedef struct EJInput {
     double tau_dist[EJ_NJ]; /**< link-side disturbance torque (N m) */
 } EJInput;
 
+/**
+ * The link acceleration th''_L of eq. (2) last computed at a state (the expensive part of dx/dt:
+ * M_L, c_L + g_L and the Cholesky solve), so that the same state is not evaluated twice — the
+ * plant's outputs are computed at the state its next step starts from.
+ */
+typedef struct EJLinkCache {
+    int valid;               /**< 1: x, tau_dist and acc below belong together */
+    double x[EJ_NX];         /**< the state (rad, rad/s) */
+    double tau_dist[EJ_NJ];  /**< the disturbance input (N m) */
+    double acc[EJ_NJ];       /**< th''_L at them (rad/s^2) */
+} EJLinkCache;
+
 /** State: continuous part and friction modes. */
 typedef struct EJState {
     double x[EJ_NX];     /**< th_M, th'_M, th_L, th'_L */
     int stuck[EJ_NJ];    /**< 1: motor held at rest by friction or brake (stick-slip model) */
     long long n_events;  /**< friction stop events so far (diagnostics) */
+    EJLinkCache link;    /**< link acceleration at the last state the outputs were computed at */
 } EJState;
 
 /** Gear torque tau_G (link side, N m) at state x. */
@@ -65,6 +78,13 @@ void ej_friction_modes(const EJParams *p, const EJInput *in, const double *x, in
 /** dx/dt of eqs. (1)-(2) at x for fixed modes; returns 0, or -1 if M_L(th_L) is not positive definite. */
 int ej_rhs(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ], const double s[EJ_NJ],
            double dx[EJ_NX]);
+
+/**
+ * As ej_rhs, through the cache c: its link acceleration is used if c holds this x and tau_dist
+ * (bit for bit), else computed and stored in c. The results are those of ej_rhs.
+ */
+int ej_rhs_cached(const EJParams *p, const EJInput *in, const double *x, const int lock[EJ_NJ],
+                  const double s[EJ_NJ], double dx[EJ_NX], EJLinkCache *c);
 
 /** One RK4 sub-step of dt (s) with friction stop events; returns 0, or -1 if M_L is not PD. */
 int ej_substep(const EJParams *p, const EJInput *in, EJState *st, double dt);
