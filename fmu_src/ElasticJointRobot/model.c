@@ -8,11 +8,15 @@
  *   M_L(th_L) th''_L + c_L(th'_L, th_L) + g_L(th_L) + D_L th'_L = tau_G + tau_dist     (2)
  *   tau_G = K_G (n_G th_M - th_L) + D_G (n_G th'_M - th'_L)
  *
- * integrated with n_substeps classical RK4 sub-steps per communication step. Coulomb friction
- * is a stick-slip model with exact stop events (friction_model = 1): a motor at rest stays at rest
- * while the torque on it is at most f_M; a sliding motor whose velocity reaches zero inside a
- * sub-step is stopped at the (interpolated) instant and the rest of the sub-step integrated in
- * the new mode. friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
+ * integrated with n_substeps classical RK4 sub-steps per communication step (default 1). Coulomb
+ * friction is a stick-slip model with exact stop events (friction_model = 1): a motor at rest
+ * stays at rest while the torque on it is at most f_M; a sliding motor whose velocity reaches zero
+ * inside a sub-step is stopped at that instant (zero of the cubic Hermite interpolant of its
+ * velocity), a held motor whose torque reaches f_M inside a sub-step breaks away at that instant
+ * (linear interpolation), and the rest of the sub-step is integrated in the new mode
+ * (ej_substep_events). Located so, one sub-step is as accurate as four sub-steps with the stops
+ * interpolated linearly and breakaway checked only at sub-step starts (tests/test_plant.py).
+ * friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
  * The equations themselves live in robot_model/elastic_joint.c (shared with the controller's
  * observer); M_L, c_L + g_L and the tip kinematics come from the generated robot model.
  */
@@ -71,7 +75,7 @@ static void model_set_defaults(void *mem)
     m->v.tcp[1] = 0.0;
     m->v.tcp[2] = 0.085;
     m->v.gravity = 9.81;
-    m->v.n_substeps = 4;
+    m->v.n_substeps = 1; /* enough with the located friction events (see the top) */
     m->v.friction_model = 1;
     m->v.omega_c = 0.0075; /* converged to 1 % (tests/test_plant.py); needs n_substeps >= 32 */
     m->v.encoder_counts = 0;
@@ -190,7 +194,7 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     gather_inputs(m, &in);
     for (k = 0; k < n; k++) {
         double tk = t_start + k * dt;
-        int r = ej_substep(&m->s.p, &in, &m->s.st, dt);
+        int r = ej_substep_events(&m->s.p, &in, &m->s.st, dt, 1);
         if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep", tk);
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
@@ -229,6 +233,16 @@ static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int p
     }
     if (m->s.st.n_events < 0) return fmu_error(inst, "restored state: friction event count %lld < 0", m->s.st.n_events);
     if (fmu_grid_check(inst, &m->s.grid, 0.0) != fmi2OK) return fmi2Error;
+    if (m->s.st.link.valid != 0) { /* the link-acceleration cache must be what the model computes there */
+        const EJLinkCache *c = &m->s.st.link;
+        EJInput in0;
+        double dx[NX], s0[NJ] = {0};
+        int lock[NJ] = {0};
+        memset(&in0, 0, sizeof in0);
+        memcpy(in0.tau_dist, c->tau_dist, sizeof in0.tau_dist);
+        if (c->valid != 1 || ej_rhs(&m->s.p, &in0, c->x, lock, s0, dx) != 0 || memcmp(dx + WL, c->acc, sizeof c->acc) != 0)
+            return fmu_error(inst, "restored state: the link-acceleration cache does not match the model at its state");
+    }
     if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
     return mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "restored state");
 }
@@ -245,7 +259,7 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
     memcpy(stuck, m->s.st.stuck, sizeof stuck);
     ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
     {
-        const int r = ej_rhs(&m->s.p, &in, x, lock, s, dx);
+        const int r = ej_rhs_cached(&m->s.p, &in, x, lock, s, dx, &m->s.st.link);
         if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, x + XL, "outputs", inst->time);
     }
     ej_gear_torque(&m->s.p, x, tauG);

@@ -4,8 +4,8 @@
   where outputs are computed on demand, fmi2GetReal of them); the ctypes call overhead, measured
   on fmi2GetRealStatus, is printed and subtracted; best of 3;
 - the wall time and real-time factor of a 10 s open-loop plant run through fmpy;
-- the wall time and real-time factor of the 10 s closed-loop PTP run under the fmpy master, and
-  the share of it spent in the master itself (the loop's time less the FMUs' own costs).
+- the closed-loop PTP run under the fmpy master against the C harness tests/c/closed_loop_harness.c
+  (same FMUs, same calls), interleaved: wall times, real-time factor, ratio, and callgrind counts.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from .fmu import FMU
 from .names import EJR, MC, TG
 
 H = 0.00025
+#: The C closed-loop master, the floor of the fmpy master's cost.
+HARNESS = paths.source_path("tests", "c", "closed_loop_harness.c")
 
 
 def _best(fn, repeat: int = 5) -> float:
@@ -41,10 +43,8 @@ def plant_step_cost(path: Path, n: int = 20000) -> dict[str, float]:
     with FMU(path) as f:
         f.initialize()
         hold = f.get("n_G") * f.get("tau_G") / f.get("e")
-        lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
-        step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
-        setr = type(lib.fmi2SetReal)(("fmi2SetReal", lib))
-        status = type(lib.fmi2GetReal)(("fmi2GetRealStatus", lib))
+        comp = f.handle
+        step, setr, status = f.raw("fmi2DoStep"), f.raw("fmi2SetReal"), f.raw("fmi2GetRealStatus")
         vr = (ctypes.c_uint * 6)(*f.vrs("u"))
         u = (ctypes.c_double * 6)(*hold)
         six = ctypes.c_size_t(6)
@@ -78,10 +78,8 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
     """Net µs per fmi2DoStep (plus one fmi2GetReal of all Real outputs if ``outputs``)."""
     with FMU(path) as f:
         f.initialize(**values)
-        lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
-        step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
-        get = type(lib.fmi2GetReal)(("fmi2GetReal", lib))
-        status = type(lib.fmi2GetReal)(("fmi2GetRealStatus", lib))
+        comp = f.handle
+        step, get, status = f.raw("fmi2DoStep"), f.raw("fmi2GetReal"), f.raw("fmi2GetRealStatus")
         outs = [v.vr for v in f.variables.values() if v.causality == "output" and v.type == "Real"]
         vr = (ctypes.c_uint * len(outs))(*outs)
         val = (ctypes.c_double * len(outs))()
@@ -107,54 +105,153 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
         return (t_step - t_call * (2 if outputs else 1)) * 1e6
 
 
-def instructions_per_step(model: str) -> float | None:
+def instructions_per_step(model: str) -> dict[str, float] | None:
     """Machine instructions per 0.25 ms step of an FMU (valgrind callgrind: deterministic, unlike
     wall time on a shared machine), from tests/c/bench_step.c linked with the FMU's sources and
-    the Makefile's flags; None if gcc or valgrind is missing."""
+    the Makefile's flags; None if gcc or valgrind is missing.
+
+    Keys: ``batched`` — the FMU's own instructions (callgrind ``--toggle-collect`` of
+    fmi2SetReal, fmi2DoStep and fmi2GetReal, inclusive) with one fmi2SetReal of all Real inputs
+    and one fmi2GetReal of all Real outputs per step, as the masters call; ``scalar`` — the same
+    with one call per scalar variable; ``program`` — the whole program's count per step in the
+    scalar mode (harness loop included, the figure of the issue's baseline).
+    """
+    import shutil
+    import tempfile
+
+    if not (shutil.which("gcc") and shutil.which("valgrind")):
+        return None
+    with tempfile.TemporaryDirectory() as d:
+        exe = build_c_program(Path(d), "bench_step", [paths.source_path("tests", "c", "bench_step.c")], model)
+        fmu_only = [f"--toggle-collect={f}" for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
+        out = {"batched": _callgrind_per_step(exe, ["batched"], fmu_only, Path(d)),
+               "scalar": _callgrind_per_step(exe, ["scalar"], fmu_only, Path(d)),
+               "program": _callgrind_per_step(exe, ["scalar"], [], Path(d))}
+    return out
+
+
+def build_c_program(d: Path, name: str, sources: list[Path], model: str | None = None) -> Path:
+    """Compile C ``sources`` with the Makefile's code-generation flags into ``d/name``: linked with
+    the sources of FMU ``model`` (framework, robot model, the model's own files) if given, else
+    with ``-ldl`` (a program that loads the built FMUs itself)."""
     import re
+    import subprocess
+
+    import fmpy
+
+    src = paths.source_path("fmu_src")
+    flags = re.search(r"^CFLAGS_CODE := (.*)$", paths.source_path("Makefile").read_text(), re.M)
+    opts = flags.group(1).split() if flags else ["-std=c99", "-O2"]
+    inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}", f"-I{src / 'robot_model'}"]
+    files: list[Path] = []
+    libs = ["-lm"]
+    if model:
+        files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
+                 *sorted((src / model).glob("*.c"))]
+        files = [f for f in files if f.name != "gen_model_description.c"]
+        inc += [f"-I{src / model}", f"-I{paths.source_path('build', model)}"]
+    else:
+        libs.append("-ldl")
+    exe = d / name
+    subprocess.run(["gcc", *opts, "-Wall", "-Wextra", "-Wpedantic", "-Werror", *inc, "-o", str(exe),
+                    *map(str, sources), *map(str, files), *libs], check=True)
+    return exe
+
+
+def _callgrind_per_step(exe: Path, args: list[str], options: list[str], d: Path) -> float:
+    """Instructions per step: callgrind counts of ``exe 2000 args`` and ``exe 4000 args``, their
+    difference over 2000 (set-up and tear-down cancel)."""
+    import re
+    import subprocess
+
+    counts = []
+    for n in (2000, 4000):
+        out = d / f"cg.{n}"
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *options, str(exe),
+                        str(n), *args], check=True, capture_output=True)
+        total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+        counts.append(int(total.group(1)) if total else 0)
+    return (counts[1] - counts[0]) / 2000
+
+
+#: What the closed-loop benchmarks record (as the experiments do): the tool tip and the command.
+CLOSED_LOOP_OUTPUTS = ("ElasticJointRobot.p_tip", "MotionController.u")
+
+
+def closed_loop_vs_harness(stop: float = 10.0, repeat: int = 5) -> dict[str, float] | None:
+    """The fmpy master against tests/c/closed_loop_harness.c on the same FMUs and plan, runs
+    interleaved (harness, master, harness, …) so that both see the same machine load; best of
+    ``repeat`` each. Keys: ``master_loop_s``, ``master_setup_s``, ``harness_loop_s``,
+    ``harness_setup_s`` (s), ``ratio`` (master stepping / harness stepping), ``identical`` (the
+    harness's recorded outputs equal the master's bit for bit). None without gcc."""
     import shutil
     import subprocess
     import tempfile
 
-    import fmpy
+    from .master import default_system
+
+    if not shutil.which("gcc"):
+        return None
+    best: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        exe = build_c_program(Path(d), "closed_loop_harness", [HARNESS])
+        columns = default_system().write_plan(Path(d) / "plan.txt", Path(d) / "fmus", stop, {},
+                                              list(CLOSED_LOOP_OUTPUTS))
+        identical = True
+        for _ in range(repeat):
+            r = subprocess.run([str(exe), str(Path(d) / "plan.txt"), str(Path(d) / "out.bin")], check=True,
+                               capture_output=True, text=True)
+            h = dict((k, float(v)) for k, v in (line.split() for line in r.stdout.splitlines()))
+            m = default_system()
+            res = m.run(stop, {}, list(CLOSED_LOOP_OUTPUTS))
+            c = np.fromfile(Path(d) / "out.bin").reshape(-1, len(columns))
+            identical &= all(np.array_equal(res[n], c[:, j]) for j, n in enumerate(columns))
+            for key, v in (("harness_loop_s", h["loop_s"]), ("harness_setup_s", h["setup_s"]),
+                           ("master_loop_s", m.timing["loop_s"]), ("master_setup_s", m.timing["setup_s"])):
+                best[key] = min(best.get(key, v), v)
+    best["ratio"] = best["master_loop_s"] / best["harness_loop_s"]
+    best["identical"] = identical
+    return best
+
+
+def closed_loop_instructions() -> dict[str, float] | None:
+    """Machine instructions per closed-loop step (callgrind, deterministic): the fmpy master
+    (python -m ejcosim.bench --master-run) and the C harness on the same plan, each as the
+    difference of a 0.5 s and a 0.25 s PTP run over 1000 steps (start-up cancels). Keys
+    ``master``, ``harness``, ``ratio``. None without gcc or valgrind."""
+    import os
+    import re
+    import shutil
+    import subprocess
+    import sys as _sys
+    import tempfile
+
+    from .master import default_system
 
     if not (shutil.which("gcc") and shutil.which("valgrind")):
         return None
-    src = paths.source_path("fmu_src")
-    files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
-             *sorted((src / model).glob("*.c"))]
-    files = [f for f in files if f.name != "gen_model_description.c"]
-    flags = re.search(r"^CFLAGS_FMU := (.*)$", paths.source_path("Makefile").read_text(), re.M)
-    cflags = [f for f in (flags.group(1).split() if flags else ["-O2"]) if not f.startswith(("$", "-W"))]
+
+    def count(cmd: list[str], out: Path) -> int:
+        env = dict(os.environ, PYTHONHASHSEED="0")  # str hashing (dict layout) fixed: deterministic
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *cmd], check=True,
+                       capture_output=True, env=env)
+        total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
+        return int(total.group(1)) if total else 0
+
     with tempfile.TemporaryDirectory() as d:
-        exe = Path(d) / "bench_step"
-        inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}",
-               f"-I{src / 'robot_model'}", f"-I{src / model}", f"-I{paths.source_path('build', model)}"]
-        opts = [f for f in cflags if f not in ("-fPIC", "-fvisibility=hidden")]
-        driver = paths.source_path("tests", "c", "bench_step.c")
-        subprocess.run(["gcc", *opts, *inc, "-o", str(exe), str(driver), *map(str, files), "-lm"], check=True)
-        counts = []
-        for n in (2000, 4000):
-            out = Path(d) / f"cg.{n}"
-            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n)],
-                           check=True, capture_output=True)
-            total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
-            counts.append(int(total.group(1)) if total else 0)
-    return (counts[1] - counts[0]) / 2000
-
-
-def closed_loop_run(stop: float = 10.0) -> dict[str, float]:
-    """Best of 3 of the closed-loop PTP run (default parameters) under the fmpy master."""
-    from .master import default_system
-
-    best = None
-    for _ in range(3):
-        m = default_system()
-        m.run(stop, {}, ["ElasticJointRobot.p_tip", "MotionController.u"])
-        if best is None or m.timing["loop_s"] < best["loop_s"]:
-            best = dict(m.timing)
-    assert best is not None
-    return best
+        exe = build_c_program(Path(d), "closed_loop_harness", [HARNESS])
+        res = {}
+        for who in ("harness", "master"):
+            n = []
+            for stop in (0.25, 0.5):
+                plan = Path(d) / f"plan{stop}.txt"
+                default_system().write_plan(plan, Path(d) / "fmus", stop, {}, list(CLOSED_LOOP_OUTPUTS))
+                cmd = ([str(exe), str(plan), str(Path(d) / "out.bin")] if who == "harness" else
+                       [_sys.executable, "-m", "ejcosim.bench", "--master-run", str(stop)])
+                n.append(count(cmd, Path(d) / f"cg.{who}.{stop}"))
+            res[who] = (n[1] - n[0]) / 1000
+    res["ratio"] = res["master"] / res["harness"]
+    return res
 
 
 def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
@@ -178,7 +275,13 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 
 def main() -> int:
-    """Run the benchmarks and print their figures."""
+    """Run the benchmarks and print their figures (``--master-run STOP``: only one closed-loop
+    run of STOP s under the fmpy master, for :func:`closed_loop_instructions`)."""
+    if len(sys.argv) == 3 and sys.argv[1] == "--master-run":
+        from .master import default_system
+
+        default_system().run(float(sys.argv[2]), {}, list(CLOSED_LOOP_OUTPUTS))
+        return 0
     plant = paths.fmu_path(EJR)
     c = plant_step_cost(plant)
     print(f"ElasticJointRobot: {c['net_us']:.2f} µs per 0.25 ms step at n_substeps = {c['n_substeps']} "
@@ -194,18 +297,25 @@ def main() -> int:
     cp = _step_cost(paths.fmu_path(TG), {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
           f"outputs included")
-    for model in (EJR, MC, TG):
+    for model, target in ((EJR, "<= 40k"), (MC, "<= 30k"), (TG, "<= 9.7k")):
         ins = instructions_per_step(model)
         if ins is not None:
-            print(f"{model}: {ins:,.0f} instructions per step (callgrind, step + set inputs + get outputs)")
-    cl = closed_loop_run()
-    wall = cl["loop_s"] + cl["setup_s"]
-    fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]
-    print(f"closed loop (PTP, Gauss-Seidel, fmpy master): 10 s simulated in {wall:.2f} s wall "
-          f"(set-up {cl['setup_s']:.2f} s, stepping {cl['loop_s']:.2f} s): real-time factor "
-          f"{10 / wall:.1f}x ({10 / cl['loop_s']:.1f}x stepping only); the FMUs' own work "
-          f"{fmu_s:.2f} s, the master {100 * (1 - fmu_s / cl['loop_s']):.0f} % of the stepping time "
-          f"(target >= 10x, goal 20x)")
+            print(f"{model}: {ins['scalar']:,.0f} instructions per step in the FMU (callgrind; set every "
+                  f"input, step, get every output, one call per scalar; target {target}); batched calls "
+                  f"{ins['batched']:,.0f}; whole bench_step program {ins['program']:,.0f}")
+    cl = closed_loop_vs_harness()
+    if cl is not None:
+        wall = cl["master_loop_s"] + cl["master_setup_s"]
+        print(f"closed loop (10 s PTP, Gauss-Seidel), best of 5, interleaved in one run: fmpy master "
+              f"stepping {cl['master_loop_s']:.3f} s + set-up {cl['master_setup_s']:.3f} s = {wall:.3f} s: "
+              f"real-time factor {10 / wall:.1f}x ({10 / cl['master_loop_s']:.1f}x stepping only; target "
+              f">= 25x); C harness (tests/c/closed_loop_harness.c, same FMUs and calls) stepping "
+              f"{cl['harness_loop_s']:.3f} s ({10 / cl['harness_loop_s']:.1f}x); master / harness "
+              f"{cl['ratio']:.2f} (target <= 1.25); results bit-identical: {cl['identical']}")
+    ins = closed_loop_instructions()
+    if ins is not None:
+        print(f"closed loop, instructions per step (callgrind, PTP): fmpy master {ins['master']:,.0f}, "
+              f"C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f}")
     from .identification.cli import bench as identification_bench
 
     identification_bench()

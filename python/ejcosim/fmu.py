@@ -7,6 +7,9 @@ time kept as ``t0 + k·h`` and errors that name the instance, the FMI call and t
 
 from __future__ import annotations
 
+import atexit
+import ctypes
+import os
 import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -43,6 +46,43 @@ def scalar_names(variables: Mapping[str, Any] | Iterable[str], name: str) -> lis
     return out
 
 
+@dataclass(frozen=True)
+class _Unpacked:
+    """An FMU file read once per process: its model description and extracted folder."""
+
+    md: Any  #: fmpy ModelDescription (read-only here)
+    directory: str  #: the extracted archive (removed at interpreter exit)
+    pid: int  #: the process that extracted it (a forked child that exits leaves it alone)
+
+
+#: Unpacked FMUs by (resolved path, modification time ns, size): a master that runs the same
+#: FMUs many times (sweeps, repeated runs) reads and extracts each archive once. The FMUs keep no
+#: global state, so instances may share one extracted binary.
+_UNPACKED: dict[tuple[str, int, int], _Unpacked] = {}
+
+
+def _unpack(path: Path) -> _Unpacked:
+    """The model description and extracted folder of the FMU at ``path`` (cached, see _UNPACKED)."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    u = _UNPACKED.get(key)
+    if u is None:
+        md = read_model_description(str(path))
+        directory = extract(str(path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
+        if not _UNPACKED:
+            atexit.register(_remove_unpacked)
+        u = _UNPACKED[key] = _Unpacked(md, directory, os.getpid())
+    return u
+
+
+def _remove_unpacked() -> None:
+    """Remove the extracted folders (at interpreter exit)."""
+    for u in _UNPACKED.values():
+        if u.pid == os.getpid():
+            shutil.rmtree(u.directory, ignore_errors=True)
+    _UNPACKED.clear()
+
+
 class FMUError(EjcosimError, RuntimeError):
     """An FMI call failed; the message names the instance, the call and the FMU's log message."""
 
@@ -71,9 +111,10 @@ class FMU:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such FMU (run `make fmus`)")
-        self.md = read_model_description(str(self.path))
+        unpacked = _unpack(self.path)
+        self.md = unpacked.md
         self.name = name or self.md.coSimulation.modelIdentifier
-        self._dir = extract(str(self.path), unzipdir=tempfile.mkdtemp(prefix="ejcosim_"))
+        self._dir = unpacked.directory
         self.variables: dict[str, Variable] = {
             v.name: Variable(v.name, v.valueReference, v.type, v.causality, v.variability,
                              v.declaredType.unit if v.declaredType else v.unit, v.start)
@@ -131,6 +172,47 @@ class FMU:
             msgs = "; ".join(m for _, m in self.messages[before:]) or str(exc)
             raise FMUError(f"{self.name}: {what} failed: {msgs}") from exc
 
+    # ------------------------------------------------------------------ low-level API
+    # As in fmpy, two levels: raw ctypes functions for hot loops (no argument conversion, no
+    # checks: the caller passes ready ctypes objects and tests the returned fmi2Status), and the
+    # Pythonic methods below, which raise FMUError with the FMU's message.
+
+    @property
+    def handle(self) -> ctypes.c_void_p:
+        """The fmi2Component of this instance, as the first argument of :meth:`raw` functions."""
+        if self.slave is None:
+            raise FMUError(f"{self.name}: the instance has been freed")
+        return ctypes.c_void_p(self.slave.component)
+
+    def raw(self, function: str) -> Any:
+        """The FMI function ``function`` (e.g. ``"fmi2DoStep"``) of the binary as a raw ctypes
+        function: no argtypes (so no conversion cost: pass ctypes objects, e.g. ``c_double``
+        and value-reference arrays), restype int (the fmi2Status; > 1 is an error)."""
+        if self.slave is None:
+            raise FMUError(f"{self.name}: the instance has been freed")
+        dll = self.slave.dll
+        fn = type(dll.fmi2DoStep)((function, dll))
+        fn.restype = ctypes.c_int
+        return fn
+
+    def setup_experiment(self, start_time: float = 0.0) -> None:
+        """fmi2SetupExperiment without tolerance or stop time; the clock starts at ``start_time`` (s)."""
+        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)
+        self.set_clock(start_time, 0, 0.0)
+
+    def enter_initialization_mode(self) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
+
+    def set_clock(self, t0: float, k: int, h: float) -> None:
+        """Set the clock t0 + k·h (s) after steps done through :meth:`raw` functions (a master
+        that steps the FMU itself keeps :attr:`time` and :meth:`step` consistent this way)."""
+        self.t0, self.k, self.h = t0, k, h
+
     # ------------------------------------------------------------------ values
 
     def set(self, values: Mapping[str, Any] | None = None, **kw: Any) -> None:
@@ -168,11 +250,9 @@ class FMU:
         """Set start values, then SetupExperiment, Enter- and ExitInitializationMode."""
         if values:
             self.set(values)
-        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)
-        self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
-        self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
-        self.t0 = start_time
-        self.k = 0
+        self.setup_experiment(start_time)
+        self.enter_initialization_mode()
+        self.exit_initialization_mode()
 
     @property
     def time(self) -> float:
@@ -214,7 +294,8 @@ class FMU:
         self.t0, self.k, self.h = 0.0, 0, 0.0
 
     def free(self) -> None:
-        """Terminate if possible, free the instance and remove the extracted files."""
+        """Terminate if possible and free the instance (the extracted files, shared by all
+        instances of the same FMU file in this process, are removed at interpreter exit)."""
         if self.slave is not None:
             try:
                 self.slave.terminate()
@@ -222,7 +303,6 @@ class FMU:
                 pass
             self.slave.freeInstance()
             self.slave = None
-            shutil.rmtree(self._dir, ignore_errors=True)
 
     def __enter__(self) -> FMU:
         return self

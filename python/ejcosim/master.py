@@ -50,6 +50,17 @@ __all__ = ["CLOCKS", "Connection", "Master", "MasterError", "communication_point
 STEP = 0.00025
 #: The master clocks (module docstring): t0 + k·h, integer nanoseconds, accumulated t += h.
 CLOCKS = ("float", "ns", "accumulated")
+#: Steps per history buffer of the hot loop (rows flushed into the result at once).
+_CHUNK = 4096
+#: Pointer to double, the type of the hot loop's fixed value-buffer arguments.
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _double_p(address: int) -> Any:
+    """A POINTER(c_double) to ``address``."""
+    return ctypes.cast(address, _DOUBLE_P)
+
+
 
 
 def communication_points(clock: str, t0: float, h: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -103,6 +114,8 @@ class _Component:
     get: Any = None  #: raw fmi2GetReal (no argtypes: called with ready ctypes objects)
     set: Any = None  #: raw fmi2SetReal
     step: Any = None  #: raw fmi2DoStep
+    group_dst: list[list[int]] = field(default_factory=list)  #: destination vrs of each group
+    fast_handle: Any = None  #: the fmi2Component as a POINTER(c_char), for the hot loop
 
 
 def _call_error(comp: _Component, call: str, t: float) -> MasterError:
@@ -172,12 +185,12 @@ class Master:
         for comp in comps.values():
             # Raw function objects without argtypes, called with ready-made ctypes arguments: a
             # third of the cost of a call that converts its arguments (measured 0.43 vs 1.4 µs).
-            dll = comp.fmu.slave.dll
-            for attr, name in (("get", "fmi2GetReal"), ("set", "fmi2SetReal"), ("step", "fmi2DoStep")):
-                fn = type(dll.fmi2GetReal)((name, dll))
-                fn.restype = ctypes.c_int
-                setattr(comp, attr, fn)
-            comp.handle = ctypes.c_void_p(comp.fmu.slave.component)
+            comp.get = comp.fmu.raw("fmi2GetReal")
+            comp.set = comp.fmu.raw("fmi2SetReal")
+            comp.step = comp.fmu.raw("fmi2DoStep")
+            comp.handle = comp.fmu.handle
+            # the same pointer as a pointer type: cheaper for ctypes to pass than a c_void_p
+            comp.fast_handle = ctypes.cast(comp.handle, ctypes.POINTER(ctypes.c_char))
         per_dst: dict[str, list[tuple[str, list[int], list[int]]]] = {n: [] for n in comps}
         for c in self.connections:
             src, dst = comps[c.src].fmu, comps[c.dst].fmu
@@ -216,6 +229,7 @@ class Master:
                 k = len(s_vrs)
                 ptr = ctypes.cast(base + 8 * off, ctypes.POINTER(ctypes.c_double))
                 comp.groups.append((comps[src], (ctypes.c_uint * k)(*s_vrs), ctypes.c_size_t(k), ptr))
+                comp.group_dst.append(list(comp.in_vr[off:off + k]))
                 off += k
 
     # ------------------------------------------------------------------ run
@@ -254,16 +268,18 @@ class Master:
         finally:
             for c in comps.values():
                 c.fmu.free()
-        times = self._times(start_time, n_steps)
+        times = self.time_sequence(start_time, n_steps)[0]
         out = np.zeros(n_steps + 1, dtype=[("time", float)] + [(c, float) for c in columns])
         out["time"] = times
         for j, c in enumerate(columns):
             out[c] = data[:, j]
         return out
 
-    def _times(self, t0: float, n_steps: int) -> np.ndarray:
-        """The communication points t_0 … t_n (s) of the clock."""
-        return communication_points(self.clock, t0, self.step, n_steps)[0]
+    def time_sequence(self, t0: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """The clock: communication points t_0 … t_n (s) and the step sizes h_0 … h_{n-1} (s)
+        passed to fmi2DoStep at them — the one place that defines the master's time
+        (:func:`communication_points` of :attr:`clock`)."""
+        return communication_points(self.clock, t0, self.step, n_steps)
 
     def _recorders(self, comps: dict[str, _Component], outputs: Iterable[str]) -> list[str]:
         columns: list[str] = []
@@ -309,8 +325,8 @@ class Master:
         for name in self.order:
             f = comps[name].fmu
             try:
-                f._call("fmi2SetupExperiment", f.slave.setupExperiment, None, t0)
-                f._call("fmi2EnterInitializationMode", f.slave.enterInitializationMode)
+                f.setup_experiment(t0)
+                f.enter_initialization_mode()
             except FMUError as e:
                 raise MasterError(str(e)) from None
         for _ in range(2):  # propagate initial values (outputs -> inputs) in order
@@ -319,10 +335,9 @@ class Master:
         for name in self.order:
             f = comps[name].fmu
             try:
-                f._call("fmi2ExitInitializationMode", f.slave.exitInitializationMode)
+                f.exit_initialization_mode()
             except FMUError as e:
                 raise MasterError(str(e)) from None
-            f.t0, f.k = t0, 0
 
     def _transfer(self, comp: _Component, t: float, initial: bool = False) -> None:
         """Inputs of comp from the current outputs of its sources (one get per source group)."""
@@ -335,76 +350,225 @@ class Master:
 
     def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
               progress: bool, events: list[tuple[int, _Component, Any, Any]]) -> None:
-        h = self.step
-        ordered = [comps[n] for n in self.order]
-        c_h, c_t, one = ctypes.c_double(h), ctypes.c_double(t0), ctypes.c_int(1)
-        # per component: (component, handle, doStep, setReal, source groups, in_vr, in_val, n_in)
-        plan = []
-        for c in ordered:
-            groups = [(g[0].get, g[0].handle, g[1], g[2], g[3], g[0]) for g in c.groups]
-            n_in = ctypes.c_size_t(len(c.in_vr)) if len(c.in_vr) else None
-            plan.append((c, c.handle, c.step, c.set, groups, c.in_vr, c.in_val, n_in))
-        rows = data.ctypes.data
-        row_bytes = data.shape[1] * 8
-        recorders = [(c, c.get, c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), c.rec_col)
-                     for c in ordered if c.rec_n]
-        # one pointer object per recorder, moved along the rows (no objects per step)
-        rec_addr = [ctypes.c_void_p(rows + 8 * col) for *_, col in recorders]
+        """Step all components n_steps times (the hot loop: ctypes calls on ready arguments only).
 
-        def record(k: int) -> None:
-            for (c, get, handle, vr, n, col), a in zip(recorders, rec_addr, strict=True):
-                a.value = rows + k * row_bytes + 8 * col
-                if get(handle, vr, n, a) > 1:
-                    raise _call_error(c, "fmi2GetReal", t0 + k * h)
+        Per step and component: one fmi2GetReal per source group, one fmi2SetReal, one
+        fmi2DoStep — and nothing else: the recorded outputs are taken from those transfers.
+        A destination whose groups carry recorded values writes them into the rows of a
+        history buffer (one row per step, flushed into ``data`` every :data:`_CHUNK` steps)
+        instead of a fixed input buffer; recorded outputs that no connection carries are
+        appended to a group from the same source when one exists (fetched with it, after the
+        destination's inputs) and else read by one extra fmi2GetReal per component and step.
+        """
+        ordered = [comps[n] for n in self.order]
+        pos = {c.name: i for i, c in enumerate(ordered)}
+        jacobi = self.algorithm == "jacobi"
+        times, steps = self.time_sequence(t0, n_steps)
+        t_list = times.tolist()
+        h_list = None if self.clock == "float" else steps.tolist()
+        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t0), 1  # one: fmi2True
+        chunk = min(n_steps, _CHUNK)
+        plan, flush, recorders, keep = self._plan(ordered, pos, jacobi, chunk)
+
+        def record(k: int) -> None:  # every recorded output into row k by its own get (start, end)
+            for c in ordered:
+                if c.rec_n:
+                    row = (ctypes.c_double * c.rec_n)()
+                    if c.get(c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), row) > 1:
+                        raise _call_error(c, "fmi2GetReal", t_list[k])
+                    data[k, c.rec_col:c.rec_col + c.rec_n] = row
 
         record(0)
-        times, steps = communication_points(self.clock, t0, h, n_steps)
-        jacobi = self.algorithm == "jacobi"
         tick = max(1, n_steps // 20)
         wall = _time.perf_counter()
         ev = 0
         next_event = events[0][0] if events else -1
-        for k in range(n_steps):
-            t = float(times[k])
-            c_t.value = t
-            c_h.value = float(steps[k])
-            while k == next_event:
-                _, c, vr, val = events[ev]
-                if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:
-                    raise _call_error(c, "fmi2SetReal (stimulus)", t)
-                ev += 1
-                next_event = events[ev][0] if ev < len(events) else -1
-            if jacobi:
-                for c, handle, _, setr, groups, in_vr, in_val, n_in in plan:
-                    for sget, shandle, svr, sn, ptr, src in groups:
+        for k0 in range(0, n_steps, chunk):
+            k1 = min(n_steps, k0 + chunk)
+            for k in range(k0, k1):
+                r = k - k0
+                t = t_list[k]
+                c_t.value = t
+                if h_list is not None:
+                    c_h.value = h_list[k]
+                while k == next_event:
+                    _, c, vr, val = events[ev]
+                    if c.set(c.handle, vr, ctypes.c_size_t(1), val) > 1:
+                        raise _call_error(c, "fmi2SetReal (stimulus)", t)
+                    ev += 1
+                    next_event = events[ev][0] if ev < len(events) else -1
+                for c, handle, step, setr, in_vr, n_in, p_in, base, rb, groups in plan:
+                    if rb:  # history buffer: this step's row
+                        p_in.value = base + r * rb
+                    for sget, shandle, svr, sn, ptr, off, src in groups:
+                        if ptr is not p_in and rb:
+                            ptr.value = base + r * rb + off
                         if sget(shandle, svr, sn, ptr) > 1:
                             raise _call_error(src, "fmi2GetReal", t)
-                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
+                    if n_in is not None and setr(handle, in_vr, n_in, p_in) > 1:
                         raise _call_error(c, "fmi2SetReal", t)
-                for c, handle, step, *_ in plan:
-                    if step(handle, c_t, c_h, one) > 1:
+                    if not jacobi and step(handle, c_t, c_h, one) > 1:
                         raise _call_error(c, "fmi2DoStep", t)
-            else:
-                for c, handle, step, setr, groups, in_vr, in_val, n_in in plan:
-                    for sget, shandle, svr, sn, ptr, src in groups:
-                        if sget(shandle, svr, sn, ptr) > 1:
-                            raise _call_error(src, "fmi2GetReal", t)
-                    if n_in is not None and setr(handle, in_vr, n_in, in_val) > 1:
-                        raise _call_error(c, "fmi2SetReal", t)
-                    if step(handle, c_t, c_h, one) > 1:
-                        raise _call_error(c, "fmi2DoStep", t)
-            if recorders:
-                record(k + 1)
-            if progress and (k + 1) % tick == 0:
-                el = _time.perf_counter() - wall
-                sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t + h:8.4f} s  "
-                                 f"({(k + 1) * h / el:5.1f}x real time)")
-                sys.stderr.flush()
+                if jacobi:
+                    for c, handle, step, *_ in plan:
+                        if step(handle, c_t, c_h, one) > 1:
+                            raise _call_error(c, "fmi2DoStep", t)
+                for c, get, handle, vr, n, ptr, base, rb in recorders:
+                    ptr.value = base + r * rb
+                    if get(handle, vr, n, ptr) > 1:
+                        raise _call_error(c, "fmi2GetReal", t_list[k + 1])
+                if progress and (k + 1) % tick == 0:
+                    el = _time.perf_counter() - wall
+                    sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t_list[k + 1]:8.4f} s  "
+                                     f"({(k + 1) * self.step / el:5.1f}x real time)")
+                    sys.stderr.flush()
+            for buf, off, col, shift in flush:  # rows of this chunk into the result
+                data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
         if progress:
             sys.stderr.write("\n")
+        record(n_steps)
+        del keep  # the buffers the raw pointers pointed into
         for c in ordered:
-            c.fmu.k = n_steps
-            c.fmu.h = h
+            c.fmu.set_clock(t0, n_steps, self.step)
+
+    def _plan(self, ordered: list[_Component], pos: dict[str, int], jacobi: bool,
+              chunk: int) -> tuple[list[tuple[Any, ...]], list[tuple[np.ndarray, int, int, int]],
+                                   list[tuple[Any, ...]], list[np.ndarray]]:
+        """The hot loop's ready-made call arguments (see :meth:`_loop`).
+
+        Returns ``plan`` (per component in step order: component, handle, doStep, setReal, input
+        vr array, input count or None, input pointer, history base address, row bytes (0: fixed
+        buffer), source groups (get, source handle, vr array, count, destination pointer, byte
+        offset in the row, source)), ``flush`` (history buffer, column in it, result column,
+        row shift: 1 if the value is the source's output at t_{k+1}) and ``recorders`` (extra
+        per-step gets of outputs no transfer carries: component, get, handle, vr array, count,
+        pointer, base, row bytes), and ``keep``: the buffers, which must outlive the loop.
+        """
+        wanted: dict[tuple[str, int], list[int]] = {}  # (component, vr) -> result columns
+        for c in ordered:
+            for j, vr in enumerate(c.rec_vr):
+                wanted.setdefault((c.name, vr), []).append(c.rec_col + j)
+        carried = {(src.name, vr) for c in ordered for src, svr, *_ in c.groups for vr in svr}
+        # recorded outputs no connection carries, by source: appended to one of its groups (the
+        # last group of a destination, so that they follow the destination's inputs)
+        extra: dict[str, list[int]] = {}
+        for (name, vr) in wanted:
+            if (name, vr) not in carried:
+                extra.setdefault(name, []).append(vr)
+        host: dict[int, str] = {}  # destination index -> source whose extras it fetches
+        for name in list(extra):
+            for i, c in enumerate(ordered):
+                if i not in host and any(src.name == name for src, *_ in c.groups):
+                    host[i] = name
+                    break
+        plan, flush = [], []
+        for i, c in enumerate(ordered):
+            hosted = host.get(i)
+            groups = sorted(zip(c.groups, c.group_dst, strict=True),
+                            key=lambda g, h=hosted: g[0][0].name == h)
+            layout: list[tuple[_Component, list[int], list[int]]] = []
+            for (src, svr, _, _), dvr in groups:
+                s_vrs = list(svr) + (extra.pop(src.name) if host.get(i) == src.name else [])
+                layout.append((src, s_vrs, dvr))
+            n_in = sum(len(d) for _, _, d in layout)
+            width = sum(len(s) for _, s, _ in layout)
+            hist = any((src.name, vr) in wanted for src, s_vrs, _ in layout for vr in s_vrs)
+            rows = chunk if hist else 1
+            buf = np.zeros((rows, max(width, 1)))
+            base = buf.ctypes.data
+            # Argument types chosen for the cost of ctypes' conversion (callgrind: ~5.2k instructions
+            # per call with c_void_p handles and c_size_t counts, ~4.4k with pointer-typed handles,
+            # Python ints as counts and pointers into fixed buffers): moving pointers (history
+            # rows) are c_void_p, set per step.
+            p_in = ctypes.c_void_p(base) if hist else _double_p(base)
+            gl, off = [], 0
+            for src, s_vrs, _ in layout:
+                ptr = p_in if off == 0 else (ctypes.c_void_p if hist else _double_p)(base + 8 * off)
+                gl.append((src.get, src.fast_handle, (ctypes.c_uint * len(s_vrs))(*s_vrs),
+                           len(s_vrs), ptr, 8 * off, src))
+                if hist:
+                    at_tk = jacobi or pos[src.name] >= i  # fetched before the source's own step
+                    for j, vr in enumerate(s_vrs):
+                        for col in wanted.get((src.name, vr), []):
+                            flush.append((buf, off + j, col, 0 if at_tk else 1))
+                off += len(s_vrs)
+            in_vr = (ctypes.c_uint * n_in)(*[vr for _, _, d in layout for vr in d])
+            plan.append((c, c.fast_handle, c.step, c.set, in_vr, n_in if n_in else None, p_in,
+                         base, 8 * width if hist else 0, gl, buf))
+        recorders = []
+        for c in ordered:
+            vrs = extra.get(c.name, [])
+            if vrs:
+                buf = np.zeros((chunk, len(vrs)))
+                recorders.append((c, c.get, c.fast_handle, (ctypes.c_uint * len(vrs))(*vrs),
+                                  len(vrs), ctypes.c_void_p(buf.ctypes.data),
+                                  buf.ctypes.data, 8 * len(vrs), buf))
+                flush += [(buf, j, col, 1) for j, vr in enumerate(vrs) for col in wanted[(c.name, vr)]]
+        # the buffers (the tuples' last elements) must outlive the loop: returned in ``keep``
+        keep = [p[-1] for p in plan] + [r[-1] for r in recorders]
+        return [p[:-1] for p in plan], flush, [r[:-1] for r in recorders], keep
+
+
+    # ------------------------------------------------------------------ C harness plan
+
+    def write_plan(self, path: str | Path, unzip_dir: str | Path, stop_time: float,
+                   parameters: Mapping[str, Mapping[str, Any]] | None = None, outputs: Iterable[str] = (),
+                   start_time: float = 0.0) -> list[str]:
+        """Write the plan of :meth:`run` for tests/c/closed_loop_harness.c: the same components
+        (extracted into ``unzip_dir``), parameters, initialisation transfers and per-step FMI
+        calls on the same value references, so that the harness calls exactly what this master
+        calls (the file format is in the harness). Returns the result's column names."""
+        from fmpy import extract
+
+        h = self.step
+        n_steps = int(round((stop_time - start_time) / h))
+        comps = self._load(parameters or {})
+        try:
+            self._wire(comps)
+            columns = self._recorders(comps, outputs)
+            ordered = [comps[n] for n in self.order]
+            pos = {c.name: i for i, c in enumerate(ordered)}
+            plan, flush, recorders, keep = self._plan(ordered, pos, self.algorithm == "jacobi",
+                                                      min(n_steps, _CHUNK))
+            lines = [f"{len(ordered)} {int(self.algorithm == 'jacobi')} {int(self.clock == 'ns')} "
+                     f"{start_time!r} {h!r} {n_steps} {len(columns)}"]
+            for i, c in enumerate(ordered):
+                md = c.fmu.md
+                d = Path(extract(str(c.fmu.path), unzipdir=str(Path(unzip_dir) / c.name)))
+                so = d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+                lines.append(f"{c.name} {so} {md.guid} {(d / 'resources').as_uri()}")
+                sets = []
+                for var, value in (parameters or {}).get(c.name, {}).items():
+                    values = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+                    for n, v in zip(c.fmu.names(var), values, strict=True):
+                        kind = {"Real": 0, "Integer": 1, "Boolean": 2}[c.fmu.variables[n].type]
+                        sets.append(f"{kind} {c.fmu.variables[n].vr} {float(v)!r}")
+                lines.append(f"{len(sets)} " + " ".join(sets))
+                _, _, _, _, in_vr, _, _, _, rb, groups = plan[i]
+                g_txt = []
+                for _, _, svr, _, _, _, src in groups:
+                    n_conn = next(len(g[1]) for g in c.groups if g[0] is src)  # without the extras
+                    g_txt.append(f"{pos[src.name]} {n_conn} {len(svr)} " + " ".join(map(str, svr)))
+                lines.append(f"{len(in_vr)} " + " ".join(map(str, in_vr)) + f" {int(rb > 0)} {len(groups)} "
+                             + " ".join(g_txt))
+                rec = [vr for r in recorders if r[0] is c for vr in r[3]]
+                lines.append(f"{len(rec)} " + " ".join(map(str, rec)))
+                lines.append(f"{c.rec_n} {c.rec_col} " + " ".join(map(str, c.rec_vr)))
+            # flush: buffer (component index, 0 = its input history, 1 = its recorder), column, result
+            # column, row shift
+            where = {}
+            for i in range(len(ordered)):
+                where[id(keep[i])] = (i, 0)
+            for j, r in enumerate(recorders):
+                where[id(keep[len(ordered) + j])] = (pos[r[0].name], 1)
+            lines.append(f"{len(flush)} " + " ".join(
+                f"{where[id(b)][0]} {where[id(b)][1]} {off} {col} {shift}" for b, off, col, shift in flush))
+            del keep
+        finally:
+            for c in comps.values():
+                c.fmu.free()
+        Path(path).write_text("\n".join(lines) + "\n")
+        return columns
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> Path:
