@@ -16,6 +16,16 @@
  *     tau_FF2 = E^-1 {N_G [M(q_ref) q''_ref + c_L + g_L + D q'_ref] + f_M sgn(th'_MR)}      (3)-(5)
  *   u = u_servo + tau_TVFB + tau_FF1 + tau_FF2, then u_5 <- LPF(u_5), then saturation.
  *
+ * Elastic-joint feedforward (ff_model = 1, issue 9; elastic_reference below): along q_ref the
+ * link torque tau_G = M_L q'' + c_L + g_L + D_L q' and its derivatives tau_G', tau_G'' (generated
+ * by forward-mode AD, rnea_derivatives.h); the gear deflection delta = n_G th_M - th_L from
+ * D_G delta' + K_G delta = tau_G by its particular solution (exact for a start at rest in
+ * equilibrium), truncated after the 2nd derivative; th_MR = (q_ref + delta) / n_G; the motor
+ * torque of (1) for th_MR as the command. The servo, tau_FF1 and TVFB then act on the deviations
+ * from this motion only. Timing: the command is evaluated at the middle of the interval over which
+ * it is held (the zero-order hold), the servo reference at the measurement instant t, both by
+ * Taylor series of the reference, whose own time is t + ref_lead Ts.
+ *
  * Timing: the command computed from the inputs sampled at t is the output held over [t, t+Ts).
  * fmi2DoStep(t, h) with h = k Ts runs k samples with the inputs held; afterwards the outputs are
  * those of the last sample. fmi2ExitInitializationMode publishes a preview of the sample at t0
@@ -39,6 +49,7 @@
 #include "model_checks.h"
 #include "model_parameters.h"
 #include "fmu_framework.h"
+#include "rnea_derivatives.h"
 #include "linalg.h"
 #include "robot_model.h"
 #include "variables.h"
@@ -73,6 +84,12 @@ typedef struct CtrlState {
     double lpf_u5;            /**< joint-5 command filter output at the previous sample (V) */
     double lpf_obs5;          /**< joint-5 filter of the observer's PI correction, previous output (V) */
     double lpf_a;             /**< discrete filter pole a = exp(-2 pi lpf5_fc Ts) (1; 0: no filter) */
+    double thMR_prev[NJ];     /**< elastic FF: motor angle reference th_MR at the previous sample (rad) */
+    double thMR0[NJ];         /**< elastic FF: th_MR at the first sample, the origin of int th'_MR dt (rad) */
+    double q4_prev[NJ];       /**< elastic FF: the snap input qdddd_ref of the previous sample (rad/s^4) */
+    double tau2_prev[NJ];     /**< elastic FF: tau_G'' of the previous sample's command (N m/s^2) */
+    double ff5_prev;          /**< elastic FF: joint-5 model command tau_FF2 of the previous sample, the
+                                   state of the filter's exact inverse (V) */
     long long n_samples;      /**< samples computed since initialisation */
 } CtrlState;
 
@@ -124,6 +141,9 @@ static void model_set_defaults(void *mem)
     m->v.omega_L_max = 100.0;
     m->v.check_workspace = 1;
     m->v.gravity = 9.81;
+    m->v.ff_model = 0;
+    m->v.ref_lead = 1.0;
+    m->v.u_delay = 0.0;
 }
 
 /* ---------------------------------------------------------------- parameters */
@@ -167,6 +187,15 @@ static fmi2Status check_parameters(FMUInstance *inst, const Model *m)
     if (!(v->lpf5_fc >= 0)) return fmu_error(inst, "lpf5_fc = %g: the cut-off must be >= 0 Hz (0: off)", v->lpf5_fc);
     if (!(v->omega_M_max > 0) || !(v->omega_L_max > 0))
         return fmu_error(inst, "omega_M_max and omega_L_max must be > 0");
+    if (v->ff_model != 0 && v->ff_model != 1) return fmu_error(inst, "ff_model = %d: must be 0 (rigid) or 1 (elastic)", v->ff_model);
+    if (!isfinite(v->ref_lead)) return fmu_error(inst, "ref_lead = %g: must be finite (control intervals)", v->ref_lead);
+    if (!(v->u_delay >= 0) || !isfinite(v->u_delay))
+        return fmu_error(inst, "u_delay = %g: must be finite and >= 0 (control intervals)", v->u_delay);
+    if (v->ff_model == 1)
+        for (i = 0; i < NJ; i++)
+            if (!(v->d_G[i] >= 0) || !isfinite(v->d_G[i]))
+                return fmu_error(inst, "d_G[%d] = %g: the gear damping must be finite and >= 0 for the elastic "
+                                       "feedforward", i + 1, v->d_G[i]);
     return fmi2OK;
 }
 
@@ -221,6 +250,105 @@ static void rigid_feedforward(const Model *m, const double wMR[NJ], double ff2[N
     }
 }
 
+/** The elastic-joint reference of one sample: servo reference at t, command over the hold interval. */
+typedef struct ElasticRef {
+    double thMR[NJ];  /**< motor angle reference th_MR at the sample time t (rad) */
+    double wMR[NJ];   /**< its rate th'_MR at t (rad/s) */
+    double delta[NJ]; /**< gear deflection reference delta at t (rad) */
+    double ddel[NJ];  /**< its rate delta' at t (rad/s): the torsion rate TVFB leaves alone */
+    double ff2[NJ];   /**< motor command of the model for the hold interval, eq. (1) (V) */
+} ElasticRef;
+
+/**
+ * The reference's derivatives out[k][i] = q_i^(k)(t_r + dt), k = 0..4, from those at t_r (the
+ * inputs) and the 5th derivative q5 (rad/s^5) by their Taylor series (rad .. rad/s^4; dt in s).
+ */
+static void taylor_shift(const ModelVariables *v, const double q5[NJ], double dt, double out[5][NJ])
+{
+    const double *d[6];
+    int i, k, j;
+    d[0] = v->q_ref;
+    d[1] = v->qd_ref;
+    d[2] = v->qdd_ref;
+    d[3] = v->qddd_ref;
+    d[4] = v->qdddd_ref;
+    d[5] = q5;
+    for (k = 0; k < 5; k++)
+        for (i = 0; i < NJ; i++) {
+            double sum = 0.0, c = 1.0;
+            for (j = 0; k + j < 6; j++) { /* sum_j q^(k+j) dt^j / j! */
+                sum += d[k + j][i] * c;
+                c *= dt / (j + 1);
+            }
+            out[k][i] = sum;
+        }
+}
+
+/**
+ * Elastic-joint inverse dynamics along q_ref (ff_model = 1). The command computed at the sample t
+ * is held over [t + u_delay Ts, t + (u_delay + 1) Ts); it is evaluated at the middle of that
+ * interval, t_c = t + (u_delay + 1/2) Ts, which makes the hold's error second order in Ts. The
+ * references arrive for t + ref_lead Ts and are moved to t_c and t by their Taylor series.
+ *
+ *   tau_G = M_L(q) q'' + c_L(q, q') + g_L(q) + D_L q'  and  tau_G', tau_G''  along q_ref    (2)
+ *   D_G delta' + K_G delta = tau_G,  T = D_G / K_G:  particular solution (the homogeneous part is
+ *     zero for a start at rest in equilibrium, delta(t0) = g_L / K_G)
+ *       delta = (tau_G - T tau_G' + T^2 tau_G'' - ...) / K_G
+ *     truncated after tau_G'': delta to O(T^3 tau_G'''), delta' = (tau_G' - T tau_G'') / K_G to
+ *     O(T^2 tau_G'''), delta'' = tau_G'' / K_G to O(T tau_G''') (T <= 3.5e-4 s nominally: the
+ *     series converges for trajectory frequencies below 1 / T). D_G -> 0 is the limit T = 0:
+ *     delta = tau_G / K_G, delta'' = tau_G'' / K_G, which needs q''' and q'''' (the inputs).
+ *     The reference carries derivatives up to the 4th only; the next ones enter through backward
+ *     differences over one sample: q^(5) = (q''''(t_r) - q''''(t_r - Ts)) / Ts for the Taylor
+ *     series (exact to O(Ts) at t_r - Ts/2, where the fmpy master's command is evaluated), and
+ *     tau_G''' = (tau_G''(t_c) - tau_G''(t_c - Ts)) / Ts, which restores the terms of order T
+ *     tau_G''' in delta'', T^2 tau_G''' in delta' and T^3 tau_G''' in delta (0 at the first sample,
+ *     a start at rest).
+ *   th_MR = (q + delta) / n_G, th'_MR, th''_MR likewise
+ *   e u_FF = m_M th''_MR + d_M th'_MR + f_M s + n_G tau_G                                  (1)
+ *     s: sgn(th'_MR) averaged over the hold interval with th'_MR linear on it,
+ *     s = (w_a + w_b) / (|w_a| + |w_b|) of its values w_a, w_b at the interval's ends (0 if both
+ *     are 0): sgn where th'_MR keeps its sign, the time-weighted mean where it crosses zero.
+ */
+static void elastic_reference(const Model *m, CtrlState *s, ElasticRef *r)
+{
+    const ModelVariables *v = &m->v;
+    const EJParams *p = &s->pm;
+    const double Ts = v->Ts;
+    const double hc = (v->u_delay + 0.5) * Ts; /* t_c - t (s) */
+    const int first = s->n_samples == 0;
+    double qc[5][NJ], qt[5][NJ], q5[NJ], tau[NJ], tau1[NJ], tau2[NJ];
+    int i;
+    for (i = 0; i < NJ; i++) q5[i] = first ? 0.0 : (v->qdddd_ref[i] - s->q4_prev[i]) / Ts;
+    taylor_shift(v, q5, hc - v->ref_lead * Ts, qc);
+    taylor_shift(v, q5, -v->ref_lead * Ts, qt);
+    rm_rnea_derivatives(qc[0], qc[1], qc[2], qc[3], qc[4], p->pi, p->gravity, tau, tau1, tau2);
+    for (i = 0; i < NJ; i++) {
+        const double n = p->n_G[i], K = p->k_G[i], T = p->d_G[i] / K;
+        /* (2) along q_ref, with the link viscous friction */
+        const double tg = tau[i] + p->d_L[i] * qc[1][i];
+        const double tg1 = tau1[i] + p->d_L[i] * qc[2][i];
+        const double tg2 = tau2[i] + p->d_L[i] * qc[3][i];
+        const double tg3 = first ? 0.0 : (tg2 - s->tau2_prev[i]) / Ts;
+        /* the gear's inverse: delta and its rates at t_c */
+        const double del = (tg - T * (tg1 - T * (tg2 - T * tg3))) / K;
+        const double del1 = (tg1 - T * (tg2 - T * tg3)) / K, del2 = (tg2 - T * tg3) / K;
+        /* motor reference rate and acceleration at t_c */
+        const double w = (qc[1][i] + del1) / n, a = (qc[2][i] + del2) / n;
+        const double wa = w - 0.5 * Ts * a, wb = w + 0.5 * Ts * a, den = fabs(wa) + fabs(wb);
+        const double sg = den > 0.0 ? (wa + wb) / den : 0.0;
+        /* delta at the sample t: back from t_c by its Taylor series (delta''' neglected) */
+        r->delta[i] = del - hc * del1 + 0.5 * hc * hc * del2;
+        r->ddel[i] = del1 - hc * del2;
+        r->thMR[i] = (qt[0][i] + r->delta[i]) / n;
+        r->wMR[i] = (qt[1][i] + r->ddel[i]) / n;
+        /* (1): the motor torque that moves the motor along th_MR against the gear torque */
+        r->ff2[i] = (p->m_M[i] * a + p->d_M[i] * w + p->f_M[i] * sg + n * tg) / p->e[i];
+        s->tau2_prev[i] = tg2;
+        s->q4_prev[i] = v->qdddd_ref[i];
+    }
+}
+
 /** Checks the observer state after a sub-step: finite and within the speed bounds, else an error. */
 static fmi2Status check_observer(FMUInstance *inst, const Model *m, const CtrlState *s, double t)
 {
@@ -249,15 +377,28 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
     const EJParams *p = &s->pm;
     const double Ts = v->Ts;
     const int ff1 = v->enable_FF && v->enable_FF1, ff2 = v->enable_FF && v->enable_FF2;
+    const int elastic = v->ff_model == 1;
     double w[NJ], thMR[NJ], wMR[NJ], tauFF2[NJ], corr[NJ];
+    ElasticRef er;
     EJInput in;
     int i, k;
 
     /* measured motor velocity th'_M: backward difference of the encoder (0 at the first sample) */
     for (i = 0; i < NJ; i++)
         w[i] = v->use_omega_M ? v->omega_M[i] : (s->n_samples == 0 ? 0.0 : (v->theta_M[i] - s->theta_M_prev[i]) / Ts);
-    motor_reference(m, thMR, wMR);
-    if (ff2) rigid_feedforward(m, wMR, tauFF2);
+    if (elastic) {
+        elastic_reference(m, s, &er);
+        memcpy(thMR, er.thMR, sizeof thMR);
+        memcpy(wMR, er.wMR, sizeof wMR);
+        memcpy(tauFF2, er.ff2, sizeof tauFF2);
+        if (s->n_samples == 0) { /* the origin of int th'_MR dt and of its backward difference */
+            memcpy(s->thMR0, thMR, sizeof thMR);
+            memcpy(s->thMR_prev, thMR, sizeof thMR);
+        }
+    } else {
+        motor_reference(m, thMR, wMR);
+        if (ff2) rigid_feedforward(m, wMR, tauFF2);
+    }
 
     for (i = 0; i < NJ; i++) {
         const double *x = s->obs.x;
@@ -266,14 +407,28 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
         vMR = v->k_PP[i] * (thMR[i] - v->theta_M[i]);
         s->I_v[i] += Ts * (vMR - w[i]);
         us = v->k_PV[i] * (v->k_FV[i] * vMR + s->I_v[i] / v->t_IV[i] - w[i]);
-        /* (11) TVFB from the observer's estimates at t */
-        tv = v->enable_TVFB ? -v->k_TV[i] * (x[WL + i] / p->n_G[i] - x[WM + i]) : 0.0;
-        /* (12) tau_FF1 = K_PV [th'_MR + t_IV^-1 int th'_MR dt], integral by trapezoids from t0 */
+        /* (11) TVFB from the observer's estimates at t; elastic FF: on the torsion rate's deviation
+         * from the reference's, (om_L - n_G om_M) / n_G = -delta' / n_G */
+        tv = v->enable_TVFB ? -v->k_TV[i] * (x[WL + i] / p->n_G[i] - x[WM + i] + (elastic ? er.ddel[i] / p->n_G[i] : 0.0))
+                            : 0.0;
+        /* (12) tau_FF1 = K_PV [th'_MR + t_IV^-1 int th'_MR dt], integral by trapezoids from t0;
+         * elastic FF: the servo's own discrete operators on th_MR (backward difference, the
+         * rectangle sum int = th_MR - th_MR(t0)), so that it cancels the servo's reaction exactly
+         * when th_M = th_MR at the samples */
         if (s->n_samples > 0) s->I_ff[i] += 0.5 * Ts * (wMR[i] + s->omega_MR_prev[i]);
-        f1 = ff1 ? v->k_PV[i] * (wMR[i] + s->I_ff[i] / v->t_IV[i]) : 0.0;
+        if (elastic)
+            f1 = ff1 ? v->k_PV[i] * ((thMR[i] - s->thMR_prev[i]) / Ts + (thMR[i] - s->thMR0[i]) / v->t_IV[i]) : 0.0;
+        else
+            f1 = ff1 ? v->k_PV[i] * (wMR[i] + s->I_ff[i] / v->t_IV[i]) : 0.0;
         f2 = ff2 ? tauFF2[i] : 0.0;
         /* command (SPEC 4.5): sum, joint-5 first-order low-pass (step invariant), saturation */
         ur = us + tv + f1 + f2;
+        if (elastic && i == J5 && v->lpf5_fc > 0) {
+            /* the filter y_k = a y_k-1 + (1 - a) x_k is linear: its exact discrete inverse
+             * x_k = (d_k - a d_k-1) / (1 - a) on the model command d makes the filter deliver d */
+            ur += (f2 - s->lpf_a * s->ff5_prev) / (1.0 - s->lpf_a) - f2;
+            s->ff5_prev = f2;
+        }
         v->u_raw[i] = ur;
         if (i == J5 && v->lpf5_fc > 0) {
             s->lpf_u5 = s->lpf_a * s->lpf_u5 + (1.0 - s->lpf_a) * ur;
@@ -287,6 +442,7 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
         v->tau_FF[i] = f1 + f2;
         v->theta_MR[i] = thMR[i];
         v->omega_MR[i] = wMR[i];
+        v->delta_ref[i] = elastic ? er.delta[i] : 0.0;
         v->omega_M_meas[i] = w[i];
         /* the observer's estimates at t (the ones TVFB used) */
         v->theta_M_hat[i] = x[XM + i];
@@ -320,6 +476,7 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
     }
     memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
     memcpy(s->omega_MR_prev, wMR, sizeof s->omega_MR_prev);
+    memcpy(s->thMR_prev, thMR, sizeof s->thMR_prev);
     s->n_samples++;
     return fmi2OK;
 }
@@ -377,6 +534,12 @@ static fmi2Status steady_start(FMUInstance *inst, Model *m)
     }
     s->lpf_a = v->lpf5_fc > 0 ? exp(-2.0 * PI * v->lpf5_fc * v->Ts) : 0.0;
     s->lpf_u5 = uhold[J5];
+    s->ff5_prev = p->n_G[J5] * gR[J5] / p->e[J5]; /* the static model command (elastic FF: at rest) */
+    memset(s->thMR0, 0, sizeof s->thMR0);
+    memset(s->thMR_prev, 0, sizeof s->thMR_prev);
+    if (v->ff_model == 1 && v->deflection_compensation)
+        fmu_log(inst, FMU_LOG_WARNING, "deflection_compensation is part of the elastic feedforward (ff_model = 1), "
+                                       "whose deflection includes K_G^-1 g_L: the flag has no further effect");
     s->lpf_obs5 = v->k_PV[J5] / v->t_IV[J5] * s->I_obs[J5];
     memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
     memcpy(s->theta_M_init, v->theta_M, sizeof s->theta_M_init);

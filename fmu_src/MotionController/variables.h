@@ -25,9 +25,9 @@
     A(Real, qdd_ref, 6, input, continuous, none, "rad/s2", -FMU_INF, FMU_INF,                              \
       "link angular acceleration reference (rad/s2; rigid-joint feedforward, eq. 12)")                    \
     A(Real, qddd_ref, 6, input, continuous, none, "rad/s3", -FMU_INF, FMU_INF,                             \
-      "link jerk reference (rad/s3; reserved for elastic-joint feedforward, not used yet)")               \
+      "link jerk reference (rad/s3; elastic-joint feedforward)")               \
     A(Real, qdddd_ref, 6, input, continuous, none, "rad/s4", -FMU_INF, FMU_INF,                            \
-      "link snap reference (rad/s4; reserved for elastic-joint feedforward, not used yet)")               \
+      "link snap reference (rad/s4; elastic-joint feedforward)")               \
     A(Real, theta_M, 6, input, continuous, none, "rad", -FMU_INF, FMU_INF,                                 \
       "measured motor angle theta_M (encoder, rad)")                                                      \
     A(Real, omega_M, 6, input, continuous, none, "rad/s", -FMU_INF, FMU_INF,                               \
@@ -99,6 +99,18 @@
     /* ---- the controller's model: base inertial parameters (plant names) and joints */ \
     TV800_MODEL_PARAMETERS(S, A, "model ") \
     S(Real, gravity, parameter, fixed, exact, "m/s2", 0, 100,                                              \
-      "model gravity acceleration (acts along -z0; feedforward, deflection compensation, observer)")
+      "model gravity acceleration (acts along -z0; feedforward, deflection compensation, observer)")      \
+    /* ---- elastic-joint feedforward (issue 9; after the existing rows, so their value references stay) */ \
+    S(Integer, ff_model, parameter, fixed, exact, "", 0, 1,                                                \
+      "feedforward model: 0 rigid joints (the paper's eq. 12, default), 1 elastic joints (gear deflection " \
+      "inverted along q_ref: th_MR = (q_ref + delta) / n_G and the motor torque that drives it)")          \
+    S(Real, ref_lead, parameter, fixed, exact, "", -16, 16,                                                \
+      "elastic FF timing: control intervals by which the q_ref inputs lead the sample time t (1: fmpy "     \
+      "master, Gauss-Seidel with the trajectory stepped first, the default; 0: Jacobi, e.g. libcosim)")   \
+    S(Real, u_delay, parameter, fixed, exact, "", 0, 16,                                                   \
+      "elastic FF timing: control intervals from the sample t to the start of the interval over which its " \
+      "command acts (0: Gauss-Seidel, plant stepped after the controller, the default; 1: Jacobi)")       \
+    MC_OUT(A, delta_ref, "rad", "gear deflection reference delta = n_G th_MR - q_ref at the sample (elastic FF; " \
+           "0 with the rigid FF)")
 
 #endif /* MOTION_CONTROLLER_VARIABLES_H */

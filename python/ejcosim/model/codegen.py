@@ -5,8 +5,10 @@ Usage (from the repository root)::
     PYTHONPATH=python python -m ejcosim.model.codegen [outdir]
 
 writes ``tv800_dynamics_gen.c`` and ``tv800_dynamics_gen.h`` into ``outdir`` (default
-``fmu_src/robot_model``). The hand-written wrapper ``robot_model.h`` / ``robot_model.c`` next to
-them is the API the FMUs use.
+``fmu_src/robot_model``), and ``tv800_derivatives_gen.c`` / ``.h`` (the link torque's time
+derivatives for the elastic-joint feedforward, :mod:`ejcosim.model.codegen_derivatives`).
+The hand-written wrappers ``robot_model.h`` / ``robot_model.c`` (and ``rnea_derivatives.h`` /
+``.c``) next to them are the API the FMUs use.
 
 The CasADi output is post-processed so that it compiles cleanly with
 ``gcc -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -fvisibility=hidden`` and can be linked into
@@ -259,7 +261,11 @@ def main(argv: list[str] | None = None) -> int:
     if len(args) > 1:
         print("usage: python -m ejcosim.model.codegen [outdir]", file=sys.stderr)
         return 2
+    from . import codegen_derivatives  # the feedforward's derivative functions, own files
+
     for path in generate(args[0] if args else None):
+        print(path)
+    for path in codegen_derivatives.generate(args[0] if args else _default_outdir()):
         print(path)
     return 0
 

@@ -711,3 +711,36 @@ def count_operations(f: ca.Function) -> int:
     """Number of arithmetic instructions of an SX Function (inputs, outputs, constants excluded)."""
     skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
     return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
+
+
+def rnea_time_derivatives(
+    q: ca.SX, qd: ca.SX, qdd: ca.SX, qddd: ca.SX, qdddd: ca.SX, pi: ca.SX, g: ca.SX | float
+) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The link torque along a trajectory and its first two time derivatives (6×1 SX each).
+
+    ``tau = M_L(q) qdd + c_L(q, qd) + g_L(q)`` (N m, :func:`rnea`), ``tau' = d tau/dt`` (N m/s)
+    and ``tau'' = d² tau/dt²`` (N m/s²) along q(t) with the derivatives ``q`` (rad) … ``qdddd``
+    (rad/s⁴), by forward-mode AD (:func:`casadi.jtimes`): with x = (q, qd, qdd),
+    tau' = (∂tau/∂x) x', x' = (qd, qdd, qddd); with y = (x, qddd), tau'' = (∂tau'/∂y) y',
+    y' = (qd, qdd, qddd, qdddd). The elastic-joint feedforward inverts the gear through them.
+    """
+    tau = rnea(q, qd, qdd, pi, g)
+    x = ca.vertcat(q, qd, qdd)
+    tau1 = ca.jtimes(tau, x, ca.vertcat(qd, qdd, qddd))
+    y = ca.vertcat(q, qd, qdd, qddd)
+    tau2 = ca.jtimes(tau1, y, ca.vertcat(qd, qdd, qddd, qdddd))
+    return tau, tau1, tau2
+
+
+def derivative_functions(prefix: str = "") -> dict[str, ca.Function]:
+    """The time-derivative functions of the model (kept apart from :func:`functions`).
+
+    * ``rnea_derivatives(q, qd, qdd, qddd, qdddd, pi, g) -> (tau, tau1, tau2)``: the link torque
+      (N m) and its 1st (N m/s) and 2nd (N m/s²) time derivatives (:func:`rnea_time_derivatives`).
+    """
+    x = symbols()
+    qddd, qdddd = ca.SX.sym("qddd", NJ), ca.SX.sym("qdddd", NJ)
+    tau, tau1, tau2 = rnea_time_derivatives(x.q, x.qd, x.qdd, qddd, qdddd, x.pi, x.g)
+    inputs = {"q": x.q, "qd": x.qd, "qdd": x.qdd, "qddd": qddd, "qdddd": qdddd, "pi": x.pi, "g": x.g}
+    return {"rnea_derivatives": _function("rnea_derivatives", inputs,
+                                          {"tau": tau, "tau1": tau1, "tau2": tau2}, prefix)}

@@ -1,0 +1,113 @@
+"""The elastic-joint feedforward of the MotionController (issue 9): the generated time derivatives
+of the link torque, their C code, and the inversion itself — with the servo, TVFB and friction
+off, the feedforward's command alone makes the plant's links follow q_ref."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import fmu_path
+from ejcosim.experiments import EJR, MC, TG, column, deflected_start, run_closed_loop
+from ejcosim.fmu import FMU, FMUError
+from ejcosim.model import codegen_derivatives, symbolic
+from ejcosim.model.paramsets import read_ssv
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "fmu_src" / "robot_model"
+Q_A = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_rnea_derivatives_are_the_time_derivatives_of_the_link_torque() -> None:
+    """tau', tau'' of the generated function against 4th-order central differences along a
+    polynomial trajectory q(t) (degree 6, random coefficients)."""
+    f = symbolic.derivative_functions()["rnea_derivatives"]
+    pi = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv").pi_vector()
+    rng = np.random.default_rng(9)
+    c = rng.uniform(-1.0, 1.0, (7, 6)) * np.array([1.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0])[:, None]
+
+    def q_k(t: float, k: int) -> np.ndarray:  # k-th time derivative of sum_j c_j t^j
+        out = np.zeros(6)
+        for j in range(k, 7):
+            out += c[j] * np.prod(np.arange(j - k + 1, j + 1)) * t ** (j - k)
+        return out
+
+    def tau(t: float) -> list[np.ndarray]:
+        r = f(*[q_k(t, k) for k in range(5)], pi, 9.81)
+        return [np.asarray(x).ravel() for x in r]
+
+    h = 1e-4
+    for t in (0.1, 0.4, 0.7):
+        t0, t1, t2 = tau(t)
+        s = [tau(t + k * h) for k in (-2, -1, 1, 2)]
+
+        def d1(i: int, s: list = s) -> np.ndarray:  # 4th-order central difference of output i
+            return (s[0][i] - 8 * s[1][i] + 8 * s[2][i] - s[3][i]) / (12 * h)
+
+        np.testing.assert_allclose(t1, d1(0), rtol=1e-7, atol=1e-7 * np.abs(t1).max())
+        np.testing.assert_allclose(t2, d1(1), rtol=1e-7, atol=1e-7 * np.abs(t2).max())
+        np.testing.assert_allclose(t0, np.asarray(symbolic.functions()["rnea"](
+            q_k(t, 0), q_k(t, 1), q_k(t, 2), pi, 9.81)).ravel(), rtol=1e-13, atol=1e-12)
+
+
+def test_derivative_code_regenerates_byte_identical(tmp_path: Path) -> None:
+    for path in codegen_derivatives.generate(tmp_path):
+        assert (SRC / path.name).read_bytes() == path.read_bytes(), (
+            f"{SRC / path.name} differs from a fresh generation: rerun `python -m ejcosim.model.codegen`")
+
+
+def _open_loop_ff(algorithm: str, timing: dict[str, float], order: int = 9) -> tuple[np.ndarray, np.ndarray]:
+    """One PTP move A -> B and its dwell with the servo gains zero, TVFB and friction off: u is the
+    elastic feedforward's command alone. The plant starts at rest with its links on q_ref(t0)."""
+    p = {MC: {"ff_model": 1, "k_PP": [0.0] * 6, "k_PV": [0.0] * 6, "enable_TVFB": False, "f_M": [0.0] * 6,
+              **timing},
+         EJR: {"q0": list(deflected_start(Q_A)), "f_M": [0.0] * 6},
+         TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2}}
+    run = run_closed_loop(0.6, p, algorithm=algorithm, outputs=(f"{TG}.q_ref", f"{EJR}.theta_L", f"{MC}.u"))
+    return run.result["time"], column(run.result, f"{EJR}.theta_L") - column(run.result, f"{TG}.q_ref")
+
+
+@pytest.mark.parametrize("algorithm, timing", [
+    ("gauss-seidel", {}),  # the defaults ref_lead = 1, u_delay = 0 are the fmpy master's order
+    ("jacobi", {"ref_lead": 0.0, "u_delay": 1.0}),
+])
+def test_inversion_exactness_links_follow_q_ref(algorithm: str, timing: dict[str, float]) -> None:
+    """Issue 9 acceptance: no servo, the feedforward's command applied to the plant; the link
+    angles follow q_ref to <= 1e-6 rad over one PTP move (9th-order profile) and its dwell."""
+    _, err = _open_loop_ff(algorithm, timing)
+    worst = float(np.abs(err).max())
+    assert worst <= 1e-6, f"links off q_ref by {worst:.3g} rad"
+
+
+def test_inversion_needs_the_reference_timing() -> None:
+    """The same run with the reference taken as if it were for the sample time (ref_lead = 0)
+    misses by a sample's motion: the timing parameters matter at this level."""
+    _, err = _open_loop_ff("gauss-seidel", {"ref_lead": 0.0})
+    assert np.abs(err).max() > 1e-4
+
+
+def test_elastic_reference_at_rest_is_the_static_deflection() -> None:
+    """At rest the elastic motor reference is (q + K_G^-1 g_L(q)) / n_G, the static deflection
+    compensation: its special case."""
+    n_G = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv").array("n_G")
+    out = []
+    for flag in ({"ff_model": 1}, {"deflection_compensation": True}):
+        with FMU(fmu_path("MotionController")) as f:
+            f.set({**flag, "q_ref": list(Q_A), "theta_M": list(Q_A / n_G)})
+            f.initialize()
+            out.append((np.asarray(f.get("theta_MR")), np.asarray(f.get("delta_ref"))))
+    (th_el, delta), (th_dc, _) = out
+    np.testing.assert_allclose(th_el, th_dc, rtol=0, atol=1e-13)
+    assert abs(delta[1]) > 1e-4  # joint 2 carries the arm's weight
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"ff_model": 1, "d_G[3]": -1.0}, "d_G[3]"),
+    ({"u_delay": -1.0}, "u_delay"),
+])
+def test_elastic_parameters_refused(values: dict, message: str) -> None:
+    with FMU(fmu_path("MotionController")) as f:
+        with pytest.raises(FMUError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            f.set(values)
+            f.initialize()
