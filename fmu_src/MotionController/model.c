@@ -452,9 +452,15 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
         if (!isfinite(v->u[i])) return fmu_error(inst, "t = %.6f s: u[%d] is not finite", t, i + 1);
     }
 
-    /* (10) observer input: PI correction on the motor-velocity error plus the command sent */
+    /* (10) observer input: PI correction on the motor-velocity error plus the command sent.
+     * Elastic FF: the measured th'_M is the backward difference over [t - Ts, t], which differs from
+     * th'_M(t) by about th''_M Ts / 2 during a move even for a perfect observer; the reference's
+     * share of that difference, (th_MR(t) - th_MR(t - Ts)) / Ts - th'_MR(t), is known and taken
+     * out. It is an input from the reference only: the loop's dynamics (closed_loop.py) are those
+     * of the rigid mode */
     for (i = 0; i < NJ; i++) {
-        const double err = w[i] - s->obs.x[WM + i];
+        const double bias = elastic ? (thMR[i] - s->thMR_prev[i]) / Ts - wMR[i] : 0.0;
+        const double err = w[i] - s->obs.x[WM + i] - bias;
         s->I_obs[i] += Ts * err;
         corr[i] = v->k_PV[i] * (err + s->I_obs[i] / v->t_IV[i]);
     }
