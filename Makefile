@@ -89,6 +89,7 @@ main: fmus
 	$(PY) -m ejcosim plant-report --out out
 	$(PY) -m ejcosim experiments --out out
 	$(PY) -m ejcosim identify --out out/identification
+	$(PY) -m ejcosim robustness --identified out/identification/TV800_identified.ssv --out out
 
 test: fmus lint
 	$(PY) -m pytest -q tests

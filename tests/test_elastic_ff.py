@@ -47,31 +47,47 @@ def test_rnea_derivatives_are_the_time_derivatives_of_the_link_torque() -> None:
 
         np.testing.assert_allclose(t1, d1(0), rtol=1e-7, atol=1e-7 * np.abs(t1).max())
         np.testing.assert_allclose(t2, d1(1), rtol=1e-7, atol=1e-7 * np.abs(t2).max())
-        np.testing.assert_allclose(t0, np.asarray(symbolic.functions()["rnea"](
-            q_k(t, 0), q_k(t, 1), q_k(t, 2), pi, 9.81)).ravel(), rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(
+            t0,
+            np.asarray(symbolic.functions()["rnea"](q_k(t, 0), q_k(t, 1), q_k(t, 2), pi, 9.81)).ravel(),
+            rtol=1e-13,
+            atol=1e-12,
+        )
 
 
 def test_derivative_code_regenerates_byte_identical(tmp_path: Path) -> None:
     for path in codegen_derivatives.generate(tmp_path):
         assert (SRC / path.name).read_bytes() == path.read_bytes(), (
-            f"{SRC / path.name} differs from a fresh generation: rerun `python -m ejcosim.model.codegen`")
+            f"{SRC / path.name} differs from a fresh generation: rerun `python -m ejcosim.model.codegen`"
+        )
 
 
 def _open_loop_ff(algorithm: str, timing: dict[str, float], order: int = 9) -> tuple[np.ndarray, np.ndarray]:
     """One PTP move A -> B and its dwell with the servo gains zero, TVFB and friction off: u is the
     elastic feedforward's command alone. The plant starts at rest with its links on q_ref(t0)."""
-    p = {MC: {"ff_model": 1, "k_PP": [0.0] * 6, "k_PV": [0.0] * 6, "enable_TVFB": False, "f_M": [0.0] * 6,
-              **timing},
-         EJR: {"q0": list(deflected_start(Q_A)), "f_M": [0.0] * 6},
-         TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2}}
+    p = {
+        MC: {
+            "ff_model": 1,
+            "k_PP": [0.0] * 6,
+            "k_PV": [0.0] * 6,
+            "enable_TVFB": False,
+            "f_M": [0.0] * 6,
+            **timing,
+        },
+        EJR: {"q0": list(deflected_start(Q_A)), "f_M": [0.0] * 6},
+        TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2},
+    }
     run = run_closed_loop(0.6, p, algorithm=algorithm, outputs=(f"{TG}.q_ref", f"{EJR}.theta_L", f"{MC}.u"))
     return run.result["time"], column(run.result, f"{EJR}.theta_L") - column(run.result, f"{TG}.q_ref")
 
 
-@pytest.mark.parametrize("algorithm, timing", [
-    ("gauss-seidel", {}),  # the defaults ref_lead = 1, u_delay = 0 are the fmpy master's order
-    ("jacobi", {"ref_lead": 0.0, "u_delay": 1.0}),
-])
+@pytest.mark.parametrize(
+    "algorithm, timing",
+    [
+        ("gauss-seidel", {}),  # the defaults ref_lead = 1, u_delay = 0 are the fmpy master's order
+        ("jacobi", {"ref_lead": 0.0, "u_delay": 1.0}),
+    ],
+)
 def test_inversion_exactness_links_follow_q_ref(algorithm: str, timing: dict[str, float]) -> None:
     """Issue 9 acceptance: no servo, the feedforward's command applied to the plant; the link
     angles follow q_ref to <= 1e-6 rad over one PTP move (9th-order profile) and its dwell."""
@@ -102,10 +118,13 @@ def test_elastic_reference_at_rest_is_the_static_deflection() -> None:
     assert abs(delta[1]) > 1e-4  # joint 2 carries the arm's weight
 
 
-@pytest.mark.parametrize("values, message", [
-    ({"ff_model": 1, "d_G[3]": -1.0}, "d_G[3]"),
-    ({"u_delay": -1.0}, "u_delay"),
-])
+@pytest.mark.parametrize(
+    "values, message",
+    [
+        ({"ff_model": 1, "d_G[3]": -1.0}, "d_G[3]"),
+        ({"u_delay": -1.0}, "u_delay"),
+    ],
+)
 def test_elastic_parameters_refused(values: dict, message: str) -> None:
     with FMU(fmu_path("MotionController")) as f:
         with pytest.raises(FMUError, match=message.replace("[", r"\[").replace("]", r"\]")):

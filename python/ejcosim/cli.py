@@ -99,6 +99,26 @@ def simulate_command(a: argparse.Namespace) -> int:
     return 0
 
 
+def robustness_command(identified: Path, out: Path) -> int:
+    """``ejcosim robustness``: run :func:`ejcosim.elastic_experiments.run_robustness`, replace its
+    section of ``out/summary.md`` (or start the file) and print the section."""
+    from .elastic_experiments import robustness_markdown, run_robustness
+
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        res = run_robustness(identified, out, print)
+    except FileNotFoundError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    text = "\n".join(robustness_markdown(res))
+    summary = out / "summary.md"
+    old = summary.read_text() if summary.is_file() else ""
+    head = old.split("## Elastic-joint feedforward: robustness")[0].rstrip("\n")
+    summary.write_text((head + "\n\n" if head else "") + text)
+    print(text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the command line and run the command."""
     from .identification import cli as identify_cli
@@ -112,9 +132,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="the plant FMU (default: fmus/ElasticJointRobot.fmu)")
     e = sub.add_parser("experiments", help="run the paper's experiments: figures, CSV and summary.md")
     e.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
-    e.add_argument("--only", action="append", choices=["step", "ptp", "cp"],
+    e.add_argument("--only", action="append", choices=["step", "ptp", "cp", "elastic"],
                    help="run only this group (repeatable): step = Figs. 6/7, ptp = Figs. 8-10 and the "
-                        "linearised loop, cp = Figs. 11-15")
+                        "linearised loop, cp = Figs. 11-15, elastic = rigid vs elastic-joint feedforward")
+    rb = sub.add_parser("robustness", help="feedforward robustness: identified controller model, k_G / mass "
+                                           "sensitivity; appended to summary.md")
+    rb.add_argument("--identified", type=Path, default=Path("out/identification/TV800_identified.ssv"),
+                    help="the identified set (default: out/identification/TV800_identified.ssv)")
+    rb.add_argument("--out", type=Path, default=Path("out"),
+                    help="output folder with summary.md (default: out)")
     s = sub.add_parser("simulate", help="run the closed loop (trajectory, controller, plant), fmpy master")
     s.add_argument("--stop-time", type=float, default=None,
                    help="simulated time (s, default 4, or the SSP's DefaultExperiment stopTime)")
@@ -132,11 +158,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu)
     if a.command == "experiments":
-        from .experiments import run_all
+        from .experiments import GROUPS, run_all
 
-        run_all(a.out, only=tuple(a.only) if a.only else ("step", "ptp", "cp"))
+        run_all(a.out, only=tuple(a.only) if a.only else GROUPS)
         print((a.out / "summary.md").read_text())
         return 0
+    if a.command == "robustness":
+        return robustness_command(a.identified, a.out)
     if a.command == "identify":
         return identify_cli.run(a)
     if ssp_cli.handles(a):

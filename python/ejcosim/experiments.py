@@ -318,7 +318,7 @@ def _csv(run: Run, path: Path, prefixes: tuple[str, ...], every: int = 4) -> Pat
 
 
 #: The experiment groups of :func:`run_all`.
-GROUPS = ("step", "ptp", "cp")
+GROUPS = ("step", "ptp", "cp", "elastic")
 
 
 def run_all(out: Path, progress: bool = True, only: tuple[str, ...] = GROUPS) -> dict[str, Any]:
@@ -337,6 +337,10 @@ def run_all(out: Path, progress: bool = True, only: tuple[str, ...] = GROUPS) ->
         _ptp(out, say, summary)
     if "cp" in only:
         _cp(out, say, summary)
+    if "elastic" in only:
+        from .elastic_experiments import run_elastic
+
+        run_elastic(out, say, summary)
     (out / "summary.md").write_text(summary_markdown(summary))
     say(f"wrote the figures, CSV files and summary.md to {out}")
     return summary
@@ -469,6 +473,9 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
         _ptp_summary(s, lines, ptp_table)
     if "cp" in s:
         _cp_summary(s, lines)
+    from .elastic_experiments import elastic_markdown
+
+    lines.extend(elastic_markdown(s))
     return "\n".join(lines)
 
 

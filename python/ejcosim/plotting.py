@@ -164,3 +164,53 @@ def fig_step(runs: Mapping[str, Run], joint: int, path: Path, title: str) -> Pat
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def fig_ptp_tip_error(runs: Mapping[str, Run], moves: list[tuple[float, float]], T_dwell: float,
+                      path: Path) -> Path:
+    """Fig. 10 in error form (issue 9): the vertical tip error z_ref − z_tip (µm) over the run, and
+    zoomed on the dwell after the first move, rigid vs elastic feedforward."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 10))
+    a, b = moves[0][1], moves[0][1] + T_dwell
+    for label, run in runs.items():
+        r = run.result
+        t = r["time"]
+        e = column(r, f"{TG}.p_ref") - column(r, f"{EJR}.p_tip")
+        axes[0].semilogy(t, np.maximum(np.linalg.norm(e, axis=1) * 1e6, 1e-3), label=label, lw=1)
+        sel = (t >= a) & (t <= b)
+        axes[1].plot(t[sel], e[sel, 2] * 1e6, label=label, lw=1)
+        if label.startswith("elastic"):
+            axes[2].plot(t[sel], e[sel, 2] * 1e6, label=label, lw=1)
+    axes[0].set_ylabel("|p_ref − p_tip| (µm)")
+    axes[0].set_title("Fig. 10e: PTP tip error, rigid vs elastic-joint feedforward (9th-order profile)")
+    axes[1].set_ylabel("z_ref − z_tip (µm)")
+    axes[1].set_title("dwell after move 1")
+    axes[2].set_ylabel("z_ref − z_tip (µm)")
+    axes[2].set_title("dwell after move 1, elastic FF only")
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fig_sensitivity(points: list[dict[str, float]], path: Path) -> Path:
+    """Tip error during the moves and residual vibration against the controller model's error
+    (k_G scale; link masses ±10 % as separate markers), rigid vs elastic FF."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ff, style in (("rigid", "o-"), ("elastic", "s-")):
+        kg = sorted((p for p in points if p["ff"] == ff and p["mass"] == 1.0), key=lambda p: p["k_G"])
+        ms = [p for p in points if p["ff"] == ff and p["mass"] != 1.0]
+        for ax, key in zip(axes, ("move_max_um", "residual_um"), strict=True):
+            ax.semilogy([100 * (p["k_G"] - 1) for p in kg], [p[key] for p in kg], style,
+                        label=f"{ff} FF, k_G error")
+            ax.semilogy([100 * (p["mass"] - 1) for p in ms], [p[key] for p in ms], style[0], mfc="none", ms=9,
+                        label=f"{ff} FF, link-mass error")
+    axes[0].set_ylabel("PTP tip error during the moves, max (µm)")
+    axes[1].set_ylabel("PTP residual vibration, RMS over the dwell (µm)")
+    for ax in axes:
+        ax.set_xlabel("controller model error (%)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle("Sensitivity of the feedforward to the controller's model (plant nominal, TVFB on)")
+    return _save(fig, path)

@@ -27,8 +27,10 @@ GENERATED: tuple[str, ...] = ("rnea_derivatives",)
 
 def _header(header: str, fns: dict[str, ca.Function]) -> str:
     """Include guard and the upper-case work-size defines ``TV800_<NAME>_SZ_*``."""
-    found = {(m.group(1), m.group(2)): int(m.group(3)) for m in re.finditer(
-        r"^#define (\w+)_SZ_(ARG|RES|IW|W) (\d+)$", header, flags=re.MULTILINE)}
+    found = {
+        (m.group(1), m.group(2)): int(m.group(3))
+        for m in re.finditer(r"^#define (\w+)_SZ_(ARG|RES|IW|W) (\d+)$", header, flags=re.MULTILINE)
+    }
     defines = ["", "/* Work-array sizes fixed at generation time, in elements (see tv800_dynamics_gen.h). */"]
     for key in GENERATED:
         name = fns[key].name()
@@ -39,8 +41,11 @@ def _header(header: str, fns: dict[str, ca.Function]) -> str:
     guard = GEN_NAME.upper() + "_H"
     tail = '#ifdef __cplusplus\n} /* extern "C" */\n#endif'
     body = header.rstrip("\n")
-    body = (body[: -len(tail)] + "\n".join(defines) + "\n" + tail) if body.endswith(tail) \
+    body = (
+        (body[: -len(tail)] + "\n".join(defines) + "\n" + tail)
+        if body.endswith(tail)
         else body + "\n" + "\n".join(defines)
+    )
     return f"#ifndef {guard}\n#define {guard}\n\n{body}\n\n#endif /* {guard} */\n"
 
 
@@ -54,10 +59,14 @@ def generate_sources() -> dict[str, str]:
         cg.generate(tmp + "/")
         code = (Path(tmp) / (GEN_NAME + ".c")).read_text()
         header = (Path(tmp) / (GEN_NAME + ".h")).read_text()
-    banner = codegen.BANNER.format(version=ca.__version__).replace(
-        "TV800 link-side rigid-body dynamics and tool\n * kinematics",
-        "time derivatives of the TV800 link torque\n * (elastic-joint feedforward)").replace(
-        "The API to use is robot_model.h.", "The API to use is rnea_derivatives.h.")
+    banner = (
+        codegen.BANNER.format(version=ca.__version__)
+        .replace(
+            "TV800 link-side rigid-body dynamics and tool\n * kinematics",
+            "time derivatives of the TV800 link torque\n * (elastic-joint feedforward)",
+        )
+        .replace("The API to use is robot_model.h.", "The API to use is rnea_derivatives.h.")
+    )
     code = codegen._make_helpers_static(code)
     if codegen.ASSUME_NONNULL:
         code = codegen._drop_null_checks(code)
