@@ -130,3 +130,37 @@ def test_elastic_parameters_refused(values: dict, message: str) -> None:
         with pytest.raises(FMUError, match=message.replace("[", r"\[").replace("]", r"\]")):
             f.set(values)
             f.initialize()
+
+
+def test_ssp_selects_the_elastic_ff_and_libcosim_agrees_exactly(tmp_path: Path) -> None:
+    """The SSP's controller binding selects the elastic FF (Table2_controller_elastic_jacobi.ssv,
+    Jacobi timing); libcosim and the fmpy master (Jacobi, ns clock) give identical trajectories."""
+    import shutil
+
+    from ejcosim.ssp import run_ssp
+    from ejcosim.ssp.build import pack
+    from ejcosim.ssp.cosim import available, run_libcosim
+
+    why = available()
+    if why is not None:
+        pytest.skip(f"libcosim not available: {why}")
+    src = tmp_path / "ssp"
+    shutil.copytree(ROOT / "ssp", src, ignore=shutil.ignore_patterns("*.ssp"))
+    ssd = src / "SystemStructure.ssd"
+    text = ssd.read_text()
+    assert text.count("parameters/Table2_controller.ssv") == 1
+    ssd.write_text(
+        text.replace("parameters/Table2_controller.ssv", "parameters/Table2_controller_elastic_jacobi.ssv")
+    )
+    path = next(p for p in pack(tmp_path / "out", ssp_dir=src, quiet=True) if p.stem == "PTP")
+    outs = (
+        "ElasticJointRobot.theta_M",
+        "MotionController.u",
+        "ElasticJointRobot.p_tip",
+        "MotionController.delta_ref",
+    )
+    cosim = run_libcosim(path, stop_time=0.6, outputs=outs)
+    jacobi = run_ssp(path, stop_time=0.6, outputs=outs, algorithm="jacobi", clock="ns")
+    assert abs(jacobi["MotionController.delta_ref[2]"][-1]) > 1e-4  # the elastic reference is on
+    for name in cosim.dtype.names:
+        assert np.array_equal(cosim[name], jacobi[name]), name

@@ -106,10 +106,11 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
         return (t_step - t_call * (2 if outputs else 1)) * 1e6
 
 
-def instructions_per_step(model: str) -> float | None:
+def instructions_per_step(model: str, parameters: tuple[str, ...] = ()) -> float | None:
     """Machine instructions per 0.25 ms step of an FMU (valgrind callgrind: deterministic, unlike
     wall time on a shared machine), from tests/c/bench_step.c linked with the FMU's sources and
-    the Makefile's flags; None if gcc or valgrind is missing."""
+    the Makefile's flags; ``parameters``: scalar "NAME=VALUE" settings before initialisation;
+    None if gcc or valgrind is missing."""
     import re
     import shutil
     import subprocess
@@ -135,7 +136,8 @@ def instructions_per_step(model: str) -> float | None:
         counts = []
         for n in (2000, 4000):
             out = Path(d) / f"cg.{n}"
-            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n)],
+            subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(n),
+                            *parameters],
                            check=True, capture_output=True)
             total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
             counts.append(int(total.group(1)) if total else 0)
@@ -190,6 +192,9 @@ def main() -> int:
     ctrl = _step_cost(fmus / "MotionController.fmu", {}, outputs=False)
     print(f"MotionController: {ctrl:.2f} µs per 0.25 ms step (one sample; outputs written by the sample); "
           f"target <= 10 µs")
+    ctrl_el = _step_cost(fmus / "MotionController.fmu", {"ff_model": 1}, outputs=False)
+    print(f"MotionController, elastic-joint feedforward (ff_model = 1): {ctrl_el:.2f} µs per 0.25 ms step; "
+          f"target <= 10 µs")
     ptp = _step_cost(fmus / "TrajectoryGenerator.fmu", {}, outputs=True)
     cp = _step_cost(fmus / "TrajectoryGenerator.fmu", {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
@@ -198,6 +203,9 @@ def main() -> int:
         ins = instructions_per_step(model)
         if ins is not None:
             print(f"{model}: {ins:,.0f} instructions per step (callgrind, step + set inputs + get outputs)")
+    ins = instructions_per_step("MotionController", ("ff_model=1",))
+    if ins is not None:
+        print(f"MotionController, elastic-joint feedforward: {ins:,.0f} instructions per step (callgrind)")
     cl = closed_loop_run()
     wall = cl["loop_s"] + cl["setup_s"]
     fmu_s = (c["net_us"] + ctrl + ptp) * 1e-6 * cl["steps"]

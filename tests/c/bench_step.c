@@ -2,11 +2,13 @@
  * bench_step.c — a generic stepping loop for instruction counts (valgrind --tool=callgrind, run
  * by `make bench`): one instance of the FMU it is linked with, NSTEPS steps of 0.25 ms with every
  * Real input driven by small sinusoids and all Real outputs read after each step.
- * usage: bench_step NSTEPS
+ * usage: bench_step NSTEPS [NAME=VALUE ...]   (scalar Real, Integer or Boolean parameters set
+ *        before initialisation, e.g. ff_model=1 for the MotionController's elastic feedforward)
  */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "fmu_framework.h"
 #include "guid.h"
@@ -22,6 +24,30 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     if (status >= fmi2Error) fprintf(stderr, "%s: %s\n", name, msg);
 }
 
+/** Sets the scalar parameter given as "NAME=VALUE" before initialisation; 0 on success. */
+static int set_parameter(fmi2Component c, const char *arg)
+{
+    size_t i, len;
+    const char *eq = strchr(arg, '=');
+    if (!eq) return 1;
+    len = (size_t)(eq - arg);
+    for (i = 0; i < MODEL_INFO.nvars; i++) {
+        const FMUVariable *v = &MODEL_INFO.vars[i];
+        fmi2ValueReference vr = v->vr;
+        if (v->count || strlen(v->name) != len || strncmp(v->name, arg, len) != 0) continue;
+        if (v->type == FMU_Real) {
+            fmi2Real x = atof(eq + 1);
+            return fmi2SetReal(c, &vr, 1, &x) != fmi2OK;
+        } else {
+            fmi2Integer x = atoi(eq + 1);
+            if (v->type == FMU_Integer) return fmi2SetInteger(c, &vr, 1, &x) != fmi2OK;
+            return fmi2SetBoolean(c, &vr, 1, &x) != fmi2OK;
+        }
+    }
+    fprintf(stderr, "no scalar variable %.*s\n", (int)len, arg);
+    return 1;
+}
+
 int main(int argc, char **argv)
 {
     const fmi2CallbackFunctions cb = {logger, alloc, free, NULL, NULL};
@@ -31,9 +57,10 @@ int main(int argc, char **argv)
     fmi2Component c = fmi2Instantiate("bench", fmi2CoSimulation, MODEL_GUID, "", &cb, fmi2False, fmi2False);
     int k;
     size_t i;
-    if (!c || !y || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK ||
-        fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK)
-        return 1;
+    if (!c || !y || fmi2SetupExperiment(c, fmi2False, 0, 0, fmi2False, 0) != fmi2OK) return 1;
+    for (k = 2; k < argc; k++)
+        if (set_parameter(c, argv[k]) != 0) return 1;
+    if (fmi2EnterInitializationMode(c) != fmi2OK || fmi2ExitInitializationMode(c) != fmi2OK) return 1;
     for (k = 0; k < n; k++) {
         for (i = 0; i < MODEL_INFO.nvars; i++) {
             const FMUVariable *v = &MODEL_INFO.vars[i];

@@ -142,14 +142,34 @@ def table2_controller(mc: ModelInfo, tables: dict) -> ParameterSet:
     for var, key in (("k_PP", "k_PP_per_s"), ("k_FV", "k_FV"), ("t_IV", "t_IV_s"), ("k_PV", "k_PV"),
                      ("k_TV", "k_TV")):
         rows += [(f"{var}[{i}]", float(x)) for i, x in enumerate(t2[key], start=1)]
-    rows += [("lpf5_fc", t2["joint5_current_lowpass_cutoff_Hz"]), ("enable_TVFB", True), ("enable_FF", True)]
-    params = [_parameter(mc, n, float(v) if not isinstance(v, bool) else v) for n, v in rows]
+    rows += [("lpf5_fc", t2["joint5_current_lowpass_cutoff_Hz"]), ("enable_TVFB", True), ("enable_FF", True),
+             ("ff_model", 0)]
+    params = [_parameter(mc, n, v if isinstance(v, (bool, int)) else float(v)) for n, v in rows]
     return _set("Table2_controller",
                 "Oaki (IFAC 2020) Table 2: the motion controller of the experiments - control period Ts, "
                 "P position loop k_PP, FF-I-P velocity loop k_FV, t_IV, k_PV, TVFB gains k_TV, 100 Hz "
-                "low-pass filter on joint 5; TVFB and rigid-joint feedforward on. The controller's model "
+                "low-pass filter on joint 5; TVFB and rigid-joint feedforward on (ff_model = 0; 1 selects "
+                "the elastic-joint feedforward, see Table2_controller_elastic*.ssv). The controller's model "
                 "parameters are not bound: the FMU defaults are the nominal plant set (TV800_nominal.ssv).",
                 mc, params, author="J. Oaki (paper); transcribed by ejcosim")
+
+
+def table2_controller_elastic(mc: ModelInfo, tables: dict, jacobi: bool = False) -> ParameterSet:
+    """Table 2 with the elastic-joint feedforward (ff_model = 1) and the reference timing of the
+    master: the fmpy master's Gauss-Seidel order (ref_lead 1, u_delay 0) or a Jacobi master such
+    as libcosim (``jacobi``: ref_lead 0, u_delay 1)."""
+    base = table2_controller(mc, tables)
+    params = [p for p in base.parameters if p.name != "ff_model"]
+    params += [_parameter(mc, "ff_model", 1), _parameter(mc, "ref_lead", 0.0 if jacobi else 1.0),
+               _parameter(mc, "u_delay", 1.0 if jacobi else 0.0)]
+    name = "Table2_controller_elastic" + ("_jacobi" if jacobi else "")
+    master = ("a Jacobi master such as libcosim: the reference of the sample time, the command applied one "
+              "step later" if jacobi else "the fmpy master's Gauss-Seidel order (trajectory, controller, "
+              "plant): the reference one sample ahead, the command applied at once")
+    return _set(name, "Table 2 gains with the elastic-joint feedforward (ff_model = 1, issue 9) for "
+                f"{master} (ref_lead, u_delay). Best with the 9th-order PTP profile (ptp_order = 9) and the "
+                "plant started at q0 = q_ref(t0) + K_G^-1 g_L(q_ref(t0)).", mc, params,
+                author="J. Oaki (paper, gains); ejcosim")
 
 
 def ptp_set(tg: ModelInfo) -> ParameterSet:
@@ -239,6 +259,8 @@ def sources(tables: Path | None = None) -> dict[Path, str]:
     paper = json.loads(Path(tables or PAPER_TABLES).read_text())
     ptp, cp = ptp_set(models[TG]), cp_set(models[TG])
     sets = {"PTP": ptp, "CP": cp, "Table2_controller": table2_controller(models[MC], paper),
+            "Table2_controller_elastic": table2_controller_elastic(models[MC], paper),
+            "Table2_controller_elastic_jacobi": table2_controller_elastic(models[MC], paper, jacobi=True),
             "CP_start_posture": cp_start_posture(models[EJR], cp)}
     out = {SSP_DIR / PARAMS / f"{k}.ssv": ssv_string(v) for k, v in sets.items()}
     stops = {"PTP": ptp_stop_time(ptp), "CP": cp_stop_time(cp)}
