@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import fmu_path
-from ejcosim.experiments import EJR, MC, TG, column, deflected_start, run_closed_loop
+from ejcosim.elastic_experiments import open_loop_ff
 from ejcosim.fmu import FMU, FMUError
 from ejcosim.model import codegen_derivatives, symbolic
 from ejcosim.model.paramsets import read_ssv
@@ -62,25 +62,6 @@ def test_derivative_code_regenerates_byte_identical(tmp_path: Path) -> None:
         )
 
 
-def _open_loop_ff(algorithm: str, timing: dict[str, float], order: int = 9) -> tuple[np.ndarray, np.ndarray]:
-    """One PTP move A -> B and its dwell with the servo gains zero, TVFB and friction off: u is the
-    elastic feedforward's command alone. The plant starts at rest with its links on q_ref(t0)."""
-    p = {
-        MC: {
-            "ff_model": 1,
-            "k_PP": [0.0] * 6,
-            "k_PV": [0.0] * 6,
-            "enable_TVFB": False,
-            "f_M": [0.0] * 6,
-            **timing,
-        },
-        EJR: {"q0": list(deflected_start(Q_A)), "f_M": [0.0] * 6},
-        TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2},
-    }
-    run = run_closed_loop(0.6, p, algorithm=algorithm, outputs=(f"{TG}.q_ref", f"{EJR}.theta_L", f"{MC}.u"))
-    return run.result["time"], column(run.result, f"{EJR}.theta_L") - column(run.result, f"{TG}.q_ref")
-
-
 @pytest.mark.parametrize(
     "algorithm, timing",
     [
@@ -91,7 +72,7 @@ def _open_loop_ff(algorithm: str, timing: dict[str, float], order: int = 9) -> t
 def test_inversion_exactness_links_follow_q_ref(algorithm: str, timing: dict[str, float]) -> None:
     """Issue 9 acceptance: no servo, the feedforward's command applied to the plant; the link
     angles follow q_ref to <= 1e-6 rad over one PTP move (9th-order profile) and its dwell."""
-    _, err = _open_loop_ff(algorithm, timing)
+    err = open_loop_ff(algorithm, timing)
     worst = float(np.abs(err).max())
     assert worst <= 1e-6, f"links off q_ref by {worst:.3g} rad"
 
@@ -99,7 +80,7 @@ def test_inversion_exactness_links_follow_q_ref(algorithm: str, timing: dict[str
 def test_inversion_needs_the_reference_timing() -> None:
     """The same run with the reference taken as if it were for the sample time (ref_lead = 0)
     misses by a sample's motion: the timing parameters matter at this level."""
-    _, err = _open_loop_ff("gauss-seidel", {"ref_lead": 0.0})
+    err = open_loop_ff("gauss-seidel", {"ref_lead": 0.0})
     assert np.abs(err).max() > 1e-4
 
 
@@ -164,3 +145,31 @@ def test_ssp_selects_the_elastic_ff_and_libcosim_agrees_exactly(tmp_path: Path) 
     assert abs(jacobi["MotionController.delta_ref[2]"][-1]) > 1e-4  # the elastic reference is on
     for name in cosim.dtype.names:
         assert np.array_equal(cosim[name], jacobi[name]), name
+
+
+def _controller_response(ff_model: int, theta_M: np.ndarray) -> np.ndarray:
+    """The controller alone at rest on q_A (controller model without gravity, so both feedforward
+    models hold the same motor reference), fed the motor angles theta_M (n, 6); u (n, 6)."""
+    out = np.zeros_like(theta_M)
+    with FMU(fmu_path("MotionController")) as f:
+        f.set({"ff_model": ff_model, "gravity": 0.0, "q_ref": list(Q_A), "theta_M": list(theta_M[0])})
+        f.initialize()
+        for k, th in enumerate(theta_M):
+            f.set({"theta_M": list(th)})
+            f.step(0.00025)
+            out[k] = f.get("u")
+    return out
+
+
+def test_feedforward_model_does_not_enter_the_loop() -> None:
+    """Everything the elastic FF adds (motor reference, model command, tau_FF1 on th_MR, the TVFB
+    torsion-rate reference, the observer's bias term, the joint-5 pre-filter) is a function of the
+    reference only: the controller's response to the measured motor angles, i.e. the loop that
+    closed_loop.py linearises (its TVFB gain margin included), is that of the rigid mode. Checked
+    on a perturbation of theta_M at rest: u is identical, sample for sample."""
+    n_G = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv").array("n_G")
+    k = np.arange(400)[:, None]
+    theta = Q_A / n_G + 1e-3 * np.sin(2 * np.pi * k / 57.0 + np.arange(6)) * (k >= 20)
+    rigid, elastic = _controller_response(0, theta), _controller_response(1, theta)
+    assert np.abs(rigid).max() > 1e-3  # the perturbation is seen
+    np.testing.assert_array_equal(elastic, rigid)

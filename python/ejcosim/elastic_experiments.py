@@ -214,6 +214,8 @@ def run_elastic(out: Path, say: Any, summary: dict[str, Any]) -> None:
     on = ptp["elastic FF + TVFB"].result
     summary["elastic_cp_window"] = cp_window(cp["elastic FF + TVFB"])
     summary["elastic_u_max"] = float(np.abs(column(on, f"{MC}.u")).max())
+    say("elastic-joint feedforward: the inversion alone, reference smoothness ...")
+    summary["elastic_inversion"] = inversion_checks()
 
 
 def run_robustness(identified: Path, out: Path, say: Any) -> dict[str, Any]:
@@ -239,6 +241,8 @@ def run_robustness(identified: Path, out: Path, say: Any) -> dict[str, Any]:
 def elastic_markdown(s: Mapping[str, Any]) -> list[str]:
     """The elastic-FF rows of summary.md."""
     lines: list[str] = []
+    if "elastic_inversion" in s:
+        lines.extend(inversion_markdown(s["elastic_inversion"]))
     if "elastic_ptp" in s:
         lines.extend(
             [
@@ -327,6 +331,92 @@ def robustness_markdown(res: Mapping[str, Any]) -> list[str]:
             f"| {k:g} | {m:g} | {a['move_max_um']:.1f} / {a['residual_um']:.2f} / {a['rest_um']:.1f} | "
             f"{b['move_max_um']:.1f} / {b['residual_um']:.2f} / {b['rest_um']:.1f} | "
             f"{'yes' if ahead else 'NO'} |"
+        )
+    lines.append("")
+    return lines
+
+
+# ------------------------------------------------------------------ the inversion, the reference
+
+
+def open_loop_ff(
+    algorithm: str = "gauss-seidel",
+    timing: Mapping[str, float] | None = None,
+    order: int = PTP_ORDER,
+    friction: bool = False,
+) -> np.ndarray:
+    """The inversion alone: one PTP move A → B and 0.2 s of dwell with the servo gains zero and
+    TVFB off, so u is the elastic feedforward's command; Coulomb friction off (or on, in plant and
+    model alike), encoder off; the plant starts at rest with its links on q_ref(t0). Returns
+    θ_L − q_ref (rad, samples × 6) at the communication points."""
+    p: dict[str, dict[str, Any]] = {
+        MC: {"ff_model": 1, "k_PP": [0.0] * 6, "k_PV": [0.0] * 6, "enable_TVFB": False, **(timing or {})},
+        EJR: {"q0": list(held_start(Q_A, read_ssv(NOMINAL_SSV), "elastic"))},
+        TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2},
+    }
+    if not friction:
+        p[MC]["f_M"] = [0.0] * 6
+        p[EJR]["f_M"] = [0.0] * 6
+    run = run_closed_loop(0.6, p, algorithm=algorithm, outputs=(f"{TG}.q_ref", f"{EJR}.theta_L"))
+    return column(run.result, f"{EJR}.theta_L") - column(run.result, f"{TG}.q_ref")
+
+
+def reference_jumps(trajectory: Mapping[str, Any], stop: float) -> dict[str, float]:
+    """Smoothness of a TrajectoryGenerator reference sampled at 0.25 ms: for each derivative
+    k = 1 … 4 the largest one-sample change (rad/s^k) and, for the snap, the time of it. A
+    derivative that is continuous changes by about its next derivative × Ts; a jump does not
+    shrink with Ts."""
+    from .fmu import FMU
+
+    names = ("qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")
+    n = int(round(stop / 0.00025))
+    with FMU(ROOT / "fmus" / f"{TG}.fmu") as f:
+        f.initialize(**dict(trajectory))
+        rows = [[f.get(nm) for nm in names]]
+        for _ in range(n):
+            f.step(0.00025)
+            rows.append([f.get(nm) for nm in names])
+    d = np.abs(np.diff(np.asarray(rows), axis=0))  # (n, 4, 6)
+    out = {f"d{k + 1}_max": float(d[:, k].max()) for k in range(4)}
+    out["snap_jump_t"] = float((np.argmax(d[:, 3].max(axis=1)) + 1) * 0.00025)
+    out["snap_max"] = float(np.abs(np.asarray(rows)[:, 3]).max())
+    return out
+
+
+def inversion_checks() -> dict[str, Any]:
+    """The inversion's exactness (open loop, friction off, and on) for the 9th- and 7th-order PTP
+    profiles, and the references' smoothness (PTP 7, PTP 9, CP)."""
+    out: dict[str, Any] = {}
+    for order in (9, 7):
+        out[f"exact_{order}"] = float(np.abs(open_loop_ff(order=order)).max())
+    out["exact_9_friction"] = float(np.abs(open_loop_ff(order=9, friction=True)).max())
+    out["exact_9_jacobi"] = float(np.abs(open_loop_ff("jacobi", {"ref_lead": 0.0, "u_delay": 1.0})).max())
+    out["jumps"] = {
+        "PTP, 7th order": reference_jumps({"ptp_order": 7}, 0.5),
+        "PTP, 9th order": reference_jumps({"ptp_order": 9}, 0.5),
+        "CP square": reference_jumps({"mode": 2}, 2.3),
+    }
+    return out
+
+
+def inversion_markdown(s: Mapping[str, Any]) -> list[str]:
+    """The inversion rows of summary.md."""
+    lines = [
+        "## Elastic-joint feedforward: the inversion alone (servo gains zero, TVFB off, open loop)",
+        "",
+        "Largest |θ_L − q_ref| over one PTP move and 0.2 s of dwell: "
+        f"{s['exact_9']:.2e} rad (9th-order profile, friction off; Jacobi master with ref_lead 0, "
+        f"u_delay 1: {s['exact_9_jacobi']:.2e} rad), {s['exact_9_friction']:.2e} rad with stick-slip "
+        f"friction in plant and model, {s['exact_7']:.2e} rad with the 7th-order profile (its snap jumps).",
+        "",
+        "| reference | largest one-sample change of q̇ / q̈ / q⃛ / q'''' (rad/s^k) | largest snap (rad/s⁴) | "
+        "largest snap change at (s) |",
+        "|---|---|---|---|",
+    ]
+    for k, j in s["jumps"].items():
+        lines.append(
+            f"| {k} | {j['d1_max']:.3g} / {j['d2_max']:.3g} / {j['d3_max']:.3g} / {j['d4_max']:.3g} | "
+            f"{j['snap_max']:.4g} | {j['snap_jump_t']:.4f} |"
         )
     lines.append("")
     return lines
