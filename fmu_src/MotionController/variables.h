@@ -46,8 +46,8 @@
     MC_OUT(A, u_servo, "V", "FF-I-P velocity servo command, eq. 6 (V)")                                    \
     MC_OUT(A, u_raw, "V", "u_servo + tau_TVFB + tau_FF before the joint-5 filter and the saturation (V)")  \
     MC_OUT(A, tau_obs, "V", "observer input tau = K_PV [e + t_IV^-1 int e dt] + u, eq. 10 (V)")            \
-    MC_OUT(A, theta_MR, "rad", "motor angle reference theta_MR = q_ref / n_G (or with deflection compensation)") \
-    MC_OUT(A, omega_MR, "rad/s", "motor angular velocity reference d(theta_MR)/dt (rad/s)")               \
+    MC_OUT(A, theta_MR, "rad", "motor angle reference at the sample: q_ref / n_G, with the static deflection compensation, or (q_ref + delta) / n_G with the elastic FF (rad)") \
+    MC_OUT(A, omega_MR, "rad/s", "motor angular velocity reference d(theta_MR)/dt at the sample (rad/s)")               \
     MC_OUT(A, omega_M_meas, "rad/s", "motor velocity used by servo and observer: backward difference of "  \
            "theta_M, or the omega_M input (rad/s)")                                                        \
     /* ---- control law parameters (Table 2) */                                                           \
