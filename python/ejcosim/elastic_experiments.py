@@ -246,7 +246,8 @@ def elastic_markdown(s: Mapping[str, Any]) -> list[str]:
     if "elastic_ptp" in s and "linear" in s:
         lines.extend(
             [
-                f"Linearised loop: TVFB gain margin {s['linear']['gain_margin']:.2f} with either feedforward model "
+                f"Linearised loop: TVFB gain margin {s['linear']['gain_margin']:.2f} with either "
+                "feedforward model "
                 "(everything the elastic FF adds is an input from the reference; tests/test_elastic_ff.py "
                 "checks the controller's response to θ_M sample for sample in both modes).",
                 "",
