@@ -20,7 +20,7 @@
  * link torque tau_G = M_L q'' + c_L + g_L + D_L q' and its derivatives tau_G', tau_G'' (generated
  * by forward-mode AD, rnea_derivatives.h); the gear deflection delta = n_G th_M - th_L from
  * D_G delta' + K_G delta = tau_G by its particular solution (exact for a start at rest in
- * equilibrium), truncated after the 2nd derivative; th_MR = (q_ref + delta) / n_G; the motor
+ * equilibrium), truncated after tau_G''' (a backward difference); th_MR = (q_ref + delta) / n_G; the motor
  * torque of (1) for th_MR as the command. The servo, tau_FF1 and TVFB then act on the deviations
  * from this motion only. Timing: the command is evaluated at the middle of the interval over which
  * it is held (the zero-order hold), the servo reference at the measurement instant t, both by
@@ -293,17 +293,18 @@ static void taylor_shift(const ModelVariables *v, const double q5[NJ], double dt
  *   tau_G = M_L(q) q'' + c_L(q, q') + g_L(q) + D_L q'  and  tau_G', tau_G''  along q_ref    (2)
  *   D_G delta' + K_G delta = tau_G,  T = D_G / K_G:  particular solution (the homogeneous part is
  *     zero for a start at rest in equilibrium, delta(t0) = g_L / K_G)
- *       delta = (tau_G - T tau_G' + T^2 tau_G'' - ...) / K_G
- *     truncated after tau_G'': delta to O(T^3 tau_G'''), delta' = (tau_G' - T tau_G'') / K_G to
- *     O(T^2 tau_G'''), delta'' = tau_G'' / K_G to O(T tau_G''') (T <= 3.5e-4 s nominally: the
- *     series converges for trajectory frequencies below 1 / T). D_G -> 0 is the limit T = 0:
- *     delta = tau_G / K_G, delta'' = tau_G'' / K_G, which needs q''' and q'''' (the inputs).
- *     The reference carries derivatives up to the 4th only; the next ones enter through backward
+ *       delta = (tau_G - T tau_G' + T^2 tau_G'' - T^3 tau_G''' + ...) / K_G
+ *     truncated after tau_G''': delta to O(T^4 tau_G''''), delta' = (tau_G' - T tau_G'' +
+ *     T^2 tau_G''') / K_G to O(T^3 tau_G''''), delta'' = (tau_G'' - T tau_G''') / K_G to
+ *     O(T^2 tau_G'''') (T <= 3.5e-4 s nominally: the series converges for trajectory frequencies
+ *     below 1 / T). D_G -> 0 is the limit T = 0: delta = tau_G / K_G, delta'' = tau_G'' / K_G,
+ *     which needs q''' and q'''' (the inputs) only.
+ *     The reference carries derivatives up to the 4th; the next ones enter through backward
  *     differences over one sample: q^(5) = (q''''(t_r) - q''''(t_r - Ts)) / Ts for the Taylor
- *     series (exact to O(Ts) at t_r - Ts/2, where the fmpy master's command is evaluated), and
- *     tau_G''' = (tau_G''(t_c) - tau_G''(t_c - Ts)) / Ts, which restores the terms of order T
- *     tau_G''' in delta'', T^2 tau_G''' in delta' and T^3 tau_G''' in delta (0 at the first sample,
- *     a start at rest).
+ *     series (exact to O(Ts^2) at t_r - Ts/2, where the fmpy master's command is evaluated), and
+ *     tau_G''' = (tau_G''(t_c) - tau_G''(t_c - Ts)) / Ts (both 0 at the first sample, a start at
+ *     rest). One sample per communication step is assumed (h = Ts): with h = k Ts the inputs are
+ *     held over k samples and these differences and ref_lead refer to the step, not the sample.
  *   th_MR = (q + delta) / n_G, th'_MR, th''_MR likewise
  *   e u_FF = m_M th''_MR + d_M th'_MR + f_M s + n_G tau_G                                  (1)
  *     s: sgn(th'_MR) averaged over the hold interval with th'_MR linear on it,
