@@ -42,8 +42,8 @@ from .experiments import (
     ptp_timing,
     run_closed_loop,
 )
+from .identification.validate import fmu_values
 from .master import ROOT
-from .model.parameters import ALL_BASE_NAMES
 from .model.paramsets import PlantParameters, read_ssv
 
 #: The 17-bit motor encoder of the acceptance conditions (counts per motor revolution).
@@ -54,18 +54,8 @@ PTP_ORDER = 9
 Q_A = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
 #: Feedforward models by name: the MotionController's ``ff_model``.
 FF_MODELS = {"rigid": 0, "elastic": 1}
-#: Model fields the controller takes besides the base parameters.
-JOINT_FIELDS = ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M", "n_G", "e")
 #: The nominal parameter set (plant and, unless replaced, controller model).
 NOMINAL_SSV = ROOT / "ssp" / "parameters" / "TV800_nominal.ssv"
-
-
-def model_values(p: PlantParameters) -> dict[str, Any]:
-    """A parameter set as the FMUs' parameter values (base parameters by name, joint arrays)."""
-    out: dict[str, Any] = {n: p.pi[n] for n in ALL_BASE_NAMES}
-    for f in JOINT_FIELDS:
-        out[f] = list(p.array(f))
-    return out
 
 
 def held_start(q: np.ndarray, model: PlantParameters, ff: str, gravity: float = 9.81) -> np.ndarray:
@@ -106,7 +96,7 @@ def ff_parameters(
     model = controller or read_ssv(NOMINAL_SSV)
     mc: dict[str, Any] = {"ff_model": FF_MODELS[ff], "enable_TVFB": tvfb}
     if controller is not None:
-        mc.update(model_values(controller))
+        mc.update(fmu_values(controller))
     ejr: dict[str, Any] = {"q0": list(held_start(q_start, model, ff))}
     if encoder:
         ejr["encoder_counts"] = ENCODER_17BIT
