@@ -105,10 +105,11 @@ def _step_cost(path: Path, values: dict, outputs: bool, n: int = 20000) -> float
         return (t_step - t_call * (2 if outputs else 1)) * 1e6
 
 
-def instructions_per_step(model: str) -> dict[str, float] | None:
+def instructions_per_step(model: str, parameters: tuple[str, ...] = ()) -> dict[str, float] | None:
     """Machine instructions per 0.25 ms step of an FMU (valgrind callgrind: deterministic, unlike
     wall time on a shared machine), from tests/c/bench_step.c linked with the FMU's sources and
-    the Makefile's flags; None if gcc or valgrind is missing.
+    the Makefile's flags; ``parameters``: scalar "NAME=VALUE" settings before initialisation;
+    None if gcc or valgrind is missing.
 
     Keys: ``batched`` — the FMU's own instructions (callgrind ``--toggle-collect`` of
     fmi2SetReal, fmi2DoStep and fmi2GetReal, inclusive) with one fmi2SetReal of all Real inputs
@@ -124,9 +125,9 @@ def instructions_per_step(model: str) -> dict[str, float] | None:
     with tempfile.TemporaryDirectory() as d:
         exe = build_c_program(Path(d), "bench_step", [paths.source_path("tests", "c", "bench_step.c")], model)
         fmu_only = [f"--toggle-collect={f}" for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
-        out = {"batched": _callgrind_per_step(exe, ["batched"], fmu_only, Path(d)),
-               "scalar": _callgrind_per_step(exe, ["scalar"], fmu_only, Path(d)),
-               "program": _callgrind_per_step(exe, ["scalar"], [], Path(d))}
+        out = {"batched": _callgrind_per_step(exe, ["batched", *parameters], fmu_only, Path(d)),
+               "scalar": _callgrind_per_step(exe, ["scalar", *parameters], fmu_only, Path(d)),
+               "program": _callgrind_per_step(exe, ["scalar", *parameters], [], Path(d))}
     return out
 
 
@@ -293,6 +294,9 @@ def main() -> int:
     ctrl = _step_cost(paths.fmu_path(MC), {}, outputs=False)
     print(f"MotionController: {ctrl:.2f} µs per 0.25 ms step (one sample; outputs written by the sample); "
           f"target <= 10 µs")
+    ctrl_el = _step_cost(paths.fmu_path(MC), {"ff_model": 1}, outputs=False)
+    print(f"MotionController, elastic-joint feedforward (ff_model = 1): {ctrl_el:.2f} µs per 0.25 ms step; "
+          f"target <= 10 µs")
     ptp = _step_cost(paths.fmu_path(TG), {}, outputs=True)
     cp = _step_cost(paths.fmu_path(TG), {"mode": 2}, outputs=True)
     print(f"TrajectoryGenerator: {ptp:.2f} µs per step (PTP), {cp:.2f} µs (CP with inverse kinematics), "
@@ -303,6 +307,10 @@ def main() -> int:
             print(f"{model}: {ins['scalar']:,.0f} instructions per step in the FMU (callgrind; set every "
                   f"input, step, get every output, one call per scalar; target {target}); batched calls "
                   f"{ins['batched']:,.0f}; whole bench_step program {ins['program']:,.0f}")
+    ins = instructions_per_step(MC, ("ff_model=1",))
+    if ins is not None:
+        print(f"MotionController, elastic-joint feedforward: {ins['scalar']:,.0f} instructions per step "
+              f"in the FMU (callgrind, as above); batched calls {ins['batched']:,.0f}")
     cl = closed_loop_vs_harness()
     if cl is not None:
         wall = cl["master_loop_s"] + cl["master_setup_s"]
