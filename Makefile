@@ -36,9 +36,10 @@ FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirn
 
 COMMON_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmu_common.c
 COMMON_HDR := $(wildcard fmu_src/common/*.h)
-ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamics_gen.c fmu_src/robot_model/rnea_derivatives.c fmu_src/robot_model/tv800_derivatives_gen.c fmu_src/robot_model/elastic_joint.c fmu_src/robot_model/model_checks.c fmu_src/robot_model/model_parameters.c
-ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h)
-INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model
+ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamics_gen.c fmu_src/robot_model/rnea_derivatives.c fmu_src/robot_model/tv800_derivatives_gen.c fmu_src/robot_model/elastic_joint.c \
+  fmu_src/tv800_fmu/model_checks.c fmu_src/tv800_fmu/model_parameters.c
+ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h fmu_src/tv800_fmu/*.h)
+INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model -Ifmu_src/tv800_fmu
 
 .PHONY: all setup fmus ssp test test-fast bench generate lint clean main fuzz
 all: main

@@ -60,7 +60,7 @@ def test_no_writable_global_data(model: str, tmp_path: Path) -> None:
     for src in _driver_sources(model):
         obj = tmp_path / (src.stem + ".o")
         subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-c", f"-I{FMI_HEADERS}",
-                        f"-I{ROOT / 'fmu_src' / 'common'}", f"-I{ROOT / 'fmu_src' / 'robot_model'}",
+                        *FMU_SRC_INCLUDES,
                         f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(obj),
                         str(src)], check=True)
         out = subprocess.run(["objdump", "-h", str(obj)], capture_output=True, text=True,
@@ -273,9 +273,14 @@ def test_logging_silent_when_off_and_by_category(model: str) -> None:
         assert "unknown log category" in f.messages[-1][1]
 
 
+#: -I options of the shared C sources: framework, robot model, TV800 FMU glue.
+FMU_SRC_INCLUDES = [f"-I{ROOT / 'fmu_src' / d}" for d in ("common", "robot_model", "tv800_fmu")]
+
+
 def _driver_sources(model: str) -> list[Path]:
     return [*sorted((ROOT / "fmu_src" / "common").glob("*.c")),
             *sorted((ROOT / "fmu_src" / "robot_model").glob("*.c")),
+            *sorted((ROOT / "fmu_src" / "tv800_fmu").glob("*.c")),
             *sorted((ROOT / "fmu_src" / model).glob("*.c"))]
 
 
@@ -288,7 +293,7 @@ def test_sanitizers_clean(model: str, tmp_path: Path) -> None:
     exe = tmp_path / "driver"
     cmd = ["gcc", "-std=c99", "-g", "-O1", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
            "-fsanitize=address,undefined", "-fno-sanitize-recover=all", f"-I{FMI_HEADERS}",
-           f"-I{ROOT / 'fmu_src' / 'common'}", f"-I{ROOT / 'fmu_src' / 'robot_model'}",
+           *FMU_SRC_INCLUDES,
            f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(exe),
            str(ROOT / "tests" / "c" / "fmu_driver.c"), *map(str, srcs), "-lm"]
     subprocess.run(cmd, check=True)

@@ -32,7 +32,7 @@ from ejcosim.model.resonances import (
 
 SSV_DIR = ROOT / "ssp" / "parameters"
 NOMINAL = SSV_DIR / "TV800_nominal.ssv"
-HEADER = ROOT / "fmu_src" / "robot_model" / "nominal_parameters.h"
+HEADER = ROOT / "fmu_src" / "robot_model" / "nominal_parameters_gen.h"
 TABLES = ps.load_paper_tables(REFERENCE / "tv800_params.json")
 
 

@@ -143,9 +143,9 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
     gather_parameters(m);
     memset(&m->s.st, 0, sizeof m->s.st);
-    if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
+    if (m->v.check_workspace && tv800_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
     if (static_equilibrium(inst, m) != fmi2OK) return fmi2Error;
-    if (mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "initialisation") != fmi2OK) return fmi2Error;
+    if (tv800_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "initialisation") != fmi2OK) return fmi2Error;
     for (i = 0; i < NJ; i++) {
         m->s.st.x[XM + i] = m->v.q0[i] / m->v.n_G[i];
         m->s.st.stuck[i] = 1; /* motors at rest */
@@ -195,7 +195,7 @@ static fmi2Status model_do_step(FMUInstance *inst, void *mem, double t, double h
     for (k = 0; k < n; k++) {
         double tk = t_start + k * dt;
         int r = ej_substep_events(&m->s.p, &in, &m->s.st, dt, 1);
-        if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep", tk);
+        if (r != 0) return tv800_substep_failed(inst, r, m->s.p.pi, m->s.st.x + XL, "fmi2DoStep", tk);
         if (check_state(inst, m, tk + dt) != fmi2OK) return fmi2Error;
     }
     m->s.grid.n += steps;
@@ -243,8 +243,8 @@ static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int p
         if (c->valid != 1 || ej_rhs(&m->s.p, &in0, c->x, lock, s0, dx) != 0 || memcmp(dx + WL, c->acc, sizeof c->acc) != 0)
             return fmu_error(inst, "restored state: the link-acceleration cache does not match the model at its state");
     }
-    if (m->v.check_workspace && mc_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
-    return mc_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "restored state");
+    if (m->v.check_workspace && tv800_check_workspace(inst, m->s.p.pi) != fmi2OK) return fmi2Error;
+    return tv800_check_pd(inst, m->s.p.pi, m->s.st.x + XL, "restored state");
 }
 
 /** Computes the outputs from the state and the current inputs. */
@@ -260,7 +260,7 @@ static fmi2Status model_update_outputs(FMUInstance *inst, void *mem)
     ej_friction_modes(&m->s.p, &in, x, stuck, lock, s);
     {
         const int r = ej_rhs_cached(&m->s.p, &in, x, lock, s, dx, &m->s.st.link);
-        if (r != 0) return mc_substep_failed(inst, r, m->s.p.pi, x + XL, "outputs", inst->time);
+        if (r != 0) return tv800_substep_failed(inst, r, m->s.p.pi, x + XL, "outputs", inst->time);
     }
     ej_gear_torque(&m->s.p, x, tauG);
     for (i = 0; i < NJ; i++) {

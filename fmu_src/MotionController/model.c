@@ -486,7 +486,7 @@ static fmi2Status sample(FMUInstance *inst, Model *m, CtrlState *s, double t)
     for (k = 0; k < v->observer_substeps; k++) {
         const double dt = Ts / v->observer_substeps;
         const int r = ej_substep(&s->po, &in, &s->obs, dt);
-        if (r != 0) return mc_substep_failed(inst, r, m->s.po.pi, s->obs.x + XL, "observer", t + k * dt);
+        if (r != 0) return tv800_substep_failed(inst, r, m->s.po.pi, s->obs.x + XL, "observer", t + k * dt);
         if (check_observer(inst, m, s, t + (k + 1) * dt) != fmi2OK) return fmi2Error;
     }
     memcpy(s->theta_M_prev, v->theta_M, sizeof s->theta_M_prev);
@@ -524,7 +524,7 @@ static fmi2Status steady_start(FMUInstance *inst, Model *m)
     if (equilibrium(inst, p, q0, thL, "controller model") != fmi2OK) return fmi2Error;
     if (s->po.gravity == p->gravity) memcpy(thLo, thL, sizeof thL);
     else if (equilibrium(inst, &s->po, q0, thLo, "observer model") != fmi2OK) return fmi2Error;
-    if (mc_check_pd(inst, m->s.po.pi, thLo, "initialisation") != fmi2OK) return fmi2Error;
+    if (tv800_check_pd(inst, m->s.po.pi, thLo, "initialisation") != fmi2OK) return fmi2Error;
     /* the observer at rest in its own equilibrium, motors stuck */
     memset(&s->obs, 0, sizeof s->obs);
     for (i = 0; i < NJ; i++) {
@@ -574,7 +574,7 @@ static fmi2Status model_initialize(FMUInstance *inst, void *mem, double t0)
     Model *m = (Model *)mem;
     if (check_parameters(inst, m) != fmi2OK) return fmi2Error;
     gather_parameters(m);
-    if (m->v.check_workspace && mc_check_workspace(inst, m->s.pm.pi) != fmi2OK) return fmi2Error;
+    if (m->v.check_workspace && tv800_check_workspace(inst, m->s.pm.pi) != fmi2OK) return fmi2Error;
     fmu_grid_init(&m->s.grid, t0, m->v.Ts);
     return steady_start(inst, m);
 }
@@ -672,8 +672,8 @@ static fmi2Status model_validate_state(FMUInstance *inst, const void *mem, int p
         return fmu_error(inst, "restored state: negative count (friction events %lld, samples %lld)", s->obs.n_events,
                          s->n_samples);
     if (fmu_grid_check(inst, &s->grid, m->v.Ts) != fmi2OK) return fmi2Error;
-    if (m->v.check_workspace && mc_check_workspace(inst, s->pm.pi) != fmi2OK) return fmi2Error;
-    return mc_check_pd(inst, s->po.pi, s->obs.x + XL, "restored state (observer)");
+    if (m->v.check_workspace && tv800_check_workspace(inst, s->pm.pi) != fmi2OK) return fmi2Error;
+    return tv800_check_pd(inst, s->po.pi, s->obs.x + XL, "restored state (observer)");
 }
 
 /**

@@ -25,7 +25,7 @@
 #ifndef TG_KINEMATICS_H
 #define TG_KINEMATICS_H
 
-#include "nominal_parameters.h"
+#include "nominal_parameters_gen.h"
 #include "taylor.h"
 
 /** Number of joints. */

@@ -30,7 +30,7 @@
 #include "kinematics.h"
 #include "linalg.h"
 #include "model_checks.h"
-#include "nominal_parameters.h"
+#include "nominal_parameters_gen.h"
 #include "profiles.h"
 #include "robot_model.h"
 #include "variables.h"

@@ -143,11 +143,13 @@ def build_c_program(d: Path, name: str, sources: list[Path], model: str | None =
     src = paths.source_path("fmu_src")
     flags = re.search(r"^CFLAGS_CODE := (.*)$", paths.source_path("Makefile").read_text(), re.M)
     opts = flags.group(1).split() if flags else ["-std=c99", "-O2"]
-    inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}", f"-I{src / 'robot_model'}"]
+    inc = [f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{src / 'common'}", f"-I{src / 'robot_model'}",
+           f"-I{src / 'tv800_fmu'}"]
     files: list[Path] = []
     libs = ["-lm"]
     if model:
         files = [*sorted((src / "common").glob("*.c")), *sorted((src / "robot_model").glob("*.c")),
+                 *sorted((src / "tv800_fmu").glob("*.c")),
                  *sorted((src / model).glob("*.c"))]
         files = [f for f in files if f.name != "gen_model_description.c"]
         inc += [f"-I{src / model}", f"-I{paths.source_path('build', model)}"]

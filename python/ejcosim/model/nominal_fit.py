@@ -8,7 +8,7 @@ Run ``python -m ejcosim.model.nominal_fit`` from the checkout (about 10 s, the f
   paper's own sets (:mod:`ejcosim.model.paramsets`);
 * ``ssp/parameters/TV800_nominal.md`` — the report: standard parameters per link, deviations
   from the paper, frequencies, workspace checks, and why things deviate;
-* ``fmu_src/robot_model/nominal_parameters.h`` — C99 initialiser macros generated from
+* ``fmu_src/robot_model/nominal_parameters_gen.h`` — C99 initialiser macros generated from
   the ``.ssv`` alone by :mod:`ejcosim.model.nominal_header` (``make generate`` runs only that,
   no fit).
 
@@ -376,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ejcosim.model.nominal_fit",
                                  description="Derive the nominal TV800 parameter set.")
     ap.add_argument("--header-only", action="store_true",
-                    help="only regenerate fmu_src/robot_model/nominal_parameters.h from "
+                    help="only regenerate fmu_src/robot_model/nominal_parameters_gen.h from "
                          "ssp/parameters/TV800_nominal.ssv (as python -m ejcosim.model.nominal_header)")
     args = ap.parse_args(argv)
     if args.header_only:

@@ -22,7 +22,7 @@ checks that regenerating changes nothing):
 Each component has exactly one parameter binding: libcosim applies only the first binding of a
 component (``ssp_loader.cpp``), so a second one would be silently lost there. The plant's and the
 controller's model parameters that a set does not bind are the FMU defaults, which are the
-nominal set (``fmu_src/robot_model/nominal_parameters.h`` is generated from
+nominal set (``fmu_src/robot_model/nominal_parameters_gen.h`` is generated from
 ``TV800_nominal.ssv``).
 
 ``pack`` writes one archive per experiment (its SSD as ``SystemStructure.ssd``, the FMUs under

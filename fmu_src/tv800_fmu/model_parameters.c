@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "model_parameters.h"
-#include "nominal_parameters.h"
+#include "nominal_parameters_gen.h"
 
 double *tv800_base_param(const ModelInfo *info, void *mem, unsigned vr_ZZR1, int i)
 {

@@ -1,5 +1,6 @@
 /*
- * model_parameters.h — the TV800 model parameters, declared once for every FMU that carries the
+ * model_parameters.h — FMU glue (fmu_src/tv800_fmu, apart from the pure model code of
+ * fmu_src/robot_model): the TV800 model parameters, declared once for every FMU that carries the
  * elastic-joint model (the plant, and the controller's own copy for observer and feedforward).
  *
  *   TV800_MODEL_PARAMETERS(S, A, WHAT)  variable-table rows: the 36 base parameters of M_L, c_L,

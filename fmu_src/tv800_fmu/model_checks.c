@@ -4,7 +4,7 @@
 #include "model_checks.h"
 #include "elastic_joint.h"
 #include "linalg.h"
-#include "nominal_parameters.h"
+#include "nominal_parameters_gen.h"
 
 /** Degrees per radian. */
 #define DEG 57.295779513082323
@@ -12,7 +12,7 @@
 /* generated from python/ejcosim/model/geometry.py (the one home of the joint limits) */
 const double RM_JOINT_LIMITS[RM_NJ][2] = TV800_JOINT_LIMITS;
 
-fmi2Status mc_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)
+fmi2Status tv800_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)
 {
     double M[RM_NJ * RM_NJ];
     rm_mass(q, pi, M);
@@ -24,7 +24,7 @@ fmi2Status mc_not_pd(const FMUInstance *inst, const double pi[RM_NPI], const dou
                      la_sym_min_eig(M, RM_NJ));
 }
 
-fmi2Status mc_substep_failed(const FMUInstance *inst, int code, const double pi[RM_NPI], const double q[RM_NJ],
+fmi2Status tv800_substep_failed(const FMUInstance *inst, int code, const double pi[RM_NPI], const double q[RM_NJ],
                              const char *where, double t)
 {
     if (code == EJ_ERR_NONFINITE)
@@ -32,17 +32,17 @@ fmi2Status mc_substep_failed(const FMUInstance *inst, int code, const double pi[
                          "%s: t = %.6f s: the integration diverged: an RK4 stage of the sub-step is not finite (an "
                          "overflow: the input or the step is too large for the model)",
                          where, t);
-    return mc_not_pd(inst, pi, q, where);
+    return tv800_not_pd(inst, pi, q, where);
 }
 
-fmi2Status mc_check_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)
+fmi2Status tv800_check_pd(const FMUInstance *inst, const double pi[RM_NPI], const double q[RM_NJ], const char *where)
 {
     double M[RM_NJ * RM_NJ];
     rm_mass(q, pi, M);
-    return la_cholesky(M, RM_NJ) == 0 ? fmi2OK : mc_not_pd(inst, pi, q, where);
+    return la_cholesky(M, RM_NJ) == 0 ? fmi2OK : tv800_not_pd(inst, pi, q, where);
 }
 
-fmi2Status mc_check_workspace(const FMUInstance *inst, const double pi[RM_NPI])
+fmi2Status tv800_check_workspace(const FMUInstance *inst, const double pi[RM_NPI])
 {
     static const double f[5] = {0.0, 0.25, 0.5, 0.75, 1.0};
     int a, b, c, d, e;
@@ -57,7 +57,7 @@ fmi2Status mc_check_workspace(const FMUInstance *inst, const double pi[RM_NPI])
                         q[0] = 0.0;
                         for (j = 1; j < RM_NJ; j++)
                             q[j] = RM_JOINT_LIMITS[j][0] + f[idx[j - 1]] * (RM_JOINT_LIMITS[j][1] - RM_JOINT_LIMITS[j][0]);
-                        if (mc_check_pd(inst, pi, q, "check_workspace") != fmi2OK) return fmi2Error;
+                        if (tv800_check_pd(inst, pi, q, "check_workspace") != fmi2OK) return fmi2Error;
                     }
     return fmi2OK;
 }
