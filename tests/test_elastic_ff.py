@@ -8,13 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import fmu_path
+from conftest import ROOT, fmu_path
 from ejcosim.elastic_experiments import open_loop_ff
 from ejcosim.fmu import FMU, FMUError
 from ejcosim.model import codegen_derivatives, symbolic
 from ejcosim.model.paramsets import read_ssv
 
-ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "fmu_src" / "robot_model"
 Q_A = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
 

@@ -101,3 +101,22 @@ def test_no_import_circle() -> None:
                 seen.add(m)
                 todo.extend(edges[m])
     assert not circles, f"modules on an import circle: {sorted(circles)}"
+
+
+def test_every_module_imports() -> None:
+    """Every module of the package imports (a stale name, e.g. one a refactoring removed from
+    another module, fails here rather than only in the command that uses it)."""
+    import importlib
+    import pkgutil
+
+    import ejcosim
+
+    failed = []
+    for m in pkgutil.walk_packages(ejcosim.__path__, "ejcosim."):
+        if m.name.endswith("__main__"):
+            continue  # runs the CLI
+        try:
+            importlib.import_module(m.name)
+        except Exception as e:  # noqa: BLE001 - any import-time failure is the finding
+            failed.append(f"{m.name}: {e!r}")
+    assert not failed, "\n".join(failed)

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from . import paths
 from .experiments import (
     EJR,
     MC,
@@ -43,7 +44,6 @@ from .experiments import (
     run_closed_loop,
 )
 from .identification.validate import fmu_values
-from .master import ROOT
 from .model.paramsets import PlantParameters, read_ssv
 
 #: The 17-bit motor encoder of the acceptance conditions (counts per motor revolution).
@@ -54,8 +54,8 @@ PTP_ORDER = 9
 Q_A = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
 #: Feedforward models by name: the MotionController's ``ff_model``.
 FF_MODELS = {"rigid": 0, "elastic": 1}
-#: The nominal parameter set (plant and, unless replaced, controller model).
-NOMINAL_SSV = ROOT / "ssp" / "parameters" / "TV800_nominal.ssv"
+#: The name of the nominal parameter set (plant and, unless replaced, controller model).
+NOMINAL_SET = "TV800_nominal"
 
 
 def held_start(q: np.ndarray, model: PlantParameters, ff: str, gravity: float = 9.81) -> np.ndarray:
@@ -93,7 +93,7 @@ def ff_parameters(
     the controller's model (None: the nominal defaults), the start posture, the trajectory."""
     if ff not in FF_MODELS:
         raise ValueError(f"ff must be one of {sorted(FF_MODELS)}, not {ff!r}")
-    model = controller or read_ssv(NOMINAL_SSV)
+    model = controller or read_ssv(paths.parameter_set(NOMINAL_SET))
     mc: dict[str, Any] = {"ff_model": FF_MODELS[ff], "enable_TVFB": tvfb}
     if controller is not None:
         mc.update(fmu_values(controller))
@@ -158,7 +158,7 @@ def ptp_point(
     """One point of the sensitivity sweep: PTP with TVFB, the plant nominal, the controller's
     model = ``base`` (default nominal) with k_G and link masses scaled; returns the figures of
     merit (µm) with the inputs. Pure: depends on its arguments only."""
-    model = scaled_model(base or read_ssv(NOMINAL_SSV), k_G=k_G, mass=mass)
+    model = scaled_model(base or read_ssv(paths.parameter_set(NOMINAL_SET)), k_G=k_G, mass=mass)
     m = ptp_run(ff, True, model).metrics
     return {"k_G": k_G, "mass": mass, "ff": ff, **m}
 
@@ -351,7 +351,7 @@ def open_loop_ff(
     θ_L − q_ref (rad, samples × 6) at the communication points."""
     p: dict[str, dict[str, Any]] = {
         MC: {"ff_model": 1, "k_PP": [0.0] * 6, "k_PV": [0.0] * 6, "enable_TVFB": False, **(timing or {})},
-        EJR: {"q0": list(held_start(Q_A, read_ssv(NOMINAL_SSV), "elastic"))},
+        EJR: {"q0": list(held_start(Q_A, read_ssv(paths.parameter_set(NOMINAL_SET)), "elastic"))},
         TG: {"ptp_order": order, "n_cycles": 1, "T_dwell": 0.2},
     }
     if not friction:
@@ -370,7 +370,7 @@ def reference_jumps(trajectory: Mapping[str, Any], stop: float) -> dict[str, flo
 
     names = ("qd_ref", "qdd_ref", "qddd_ref", "qdddd_ref")
     n = int(round(stop / 0.00025))
-    with FMU(ROOT / "fmus" / f"{TG}.fmu") as f:
+    with FMU(paths.fmu_path(TG)) as f:
         f.initialize(**dict(trajectory))
         rows = [[f.get(nm) for nm in names]]
         for _ in range(n):
