@@ -482,24 +482,9 @@ def fit(
             "physical parameters on closed-loop motor-velocity step responses (cost 7, r = "
             f"{r}); the other link base parameters from step 2",
         )
-        return ElasticResult(
-            params,
-            p0,
-            p,
-            cost0,
-            cost,
-            it,
-            obj.n_sens,
-            obj.n_evals,
-            time.perf_counter() - t0,
-            rel_std,
-            sens_norm,
-            partner,
-            ev,
-            qev,
-            history,
-            p_hist,
-        )
+        secs = time.perf_counter() - t0
+        return ElasticResult(params, p0, p, cost0, cost, it, obj.n_sens, obj.n_evals, secs,
+                             rel_std, sens_norm, partner, ev, qev, history, p_hist)
     finally:
         obj.close()
 
