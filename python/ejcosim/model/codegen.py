@@ -342,11 +342,16 @@ def generate(outdir: Path | str | None = None) -> list[Path]:
 
     Returns the paths written.
     """
-    out = Path(outdir) if outdir is not None else _default_outdir()
-    out.mkdir(parents=True, exist_ok=True)
+    return write_sources(generate_sources(), Path(outdir) if outdir is not None else _default_outdir())
+
+
+def write_sources(sources: dict[str, str], outdir: Path) -> list[Path]:
+    """Write generated sources (file name -> ASCII text) into ``outdir`` (created); returns the
+    paths written."""
+    outdir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, text in generate_sources().items():
-        path = out / name
+    for name, text in sources.items():
+        path = outdir / name
         path.write_bytes(text.encode("ascii"))
         paths.append(path)
     return paths

@@ -80,11 +80,4 @@ def generate_sources() -> dict[str, str]:
 
 def generate(outdir: Path | str) -> list[Path]:
     """Write the generated ``.c`` and ``.h`` into ``outdir``; returns the paths written."""
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, text in generate_sources().items():
-        path = out / name
-        path.write_bytes(text.encode("ascii"))
-        paths.append(path)
-    return paths
+    return codegen.write_sources(generate_sources(), Path(outdir))

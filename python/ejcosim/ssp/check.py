@@ -166,6 +166,28 @@ def check_parameters(ps: ParameterSet, model: ModelInfo, label: str, component: 
     return [m for p in ps.parameters for m in check_parameter(p, model, label, component, units)]
 
 
+def experiment_steps(ssp: SSP, stop_time: float | None, tool: str) -> tuple[float, float, float, int]:
+    """The fixed-step run of ``ssp`` by ``tool`` (its name, for messages): ``(t0, stop, h, n)`` —
+    the DefaultExperiment's start time t0 (s, default 0), ``stop_time`` or else its stopTime (s),
+    its ``osp:FixedStepAlgorithm`` base step h (s), and the number of steps n, (stop - t0)/h as a
+    whole number in integer nanoseconds. :class:`SSPError` naming the file if one is missing or
+    the run is no whole number of steps."""
+    de = ssp.ssd.default_experiment
+    if de is None or de.step_size is None:
+        raise SSPError(f"{ssp.ssd_file}: DefaultExperiment: {tool} needs the osp:FixedStepAlgorithm "
+                       "baseStepSize annotation")
+    t0 = de.start_time or 0.0
+    stop = stop_time if stop_time is not None else de.stop_time
+    if stop is None:
+        raise SSPError(f"{ssp.ssd_file}: no stop time (give one, or a DefaultExperiment stopTime)")
+    h_ns, t0_ns, stop_ns = round(de.step_size * 1e9), round(t0 * 1e9), round(stop * 1e9)
+    n = (stop_ns - t0_ns) // h_ns if h_ns > 0 else 0
+    if n < 1 or t0_ns + n * h_ns != stop_ns:
+        raise SSPError(f"{ssp.ssd_file}: stop time {stop} s is not a whole number of steps of "
+                       f"{de.step_size} s after {t0} s")
+    return t0, stop, de.step_size, n
+
+
 def _check_experiment(ssp: SSP) -> list[str]:
     de = ssp.ssd.default_experiment
     if de is None:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .archive import read_ssp
-from .check import check_ssp
+from .check import check_ssp, experiment_steps
 from .run import DEFAULT_OUTPUTS
 from .ssv import SSPError
 
@@ -89,18 +89,7 @@ def run_libcosim(path: str | os.PathLike, stop_time: float | None = None,
             raise SSPError(f"{ssp.ssd_file}: Component {c.name!r}: {len(c.bindings)} parameter bindings; "
                            "libcosim applies only the first one, so this SSP would run differently there "
                            "(merge them into one set)")
-    de = ssp.ssd.default_experiment
-    if de is None or de.step_size is None:
-        raise SSPError(f"{ssp.ssd_file}: DefaultExperiment: libcosim needs the osp:FixedStepAlgorithm "
-                       "baseStepSize annotation")
-    t0 = de.start_time or 0.0
-    stop = stop_time if stop_time is not None else de.stop_time
-    if stop is None:
-        raise SSPError(f"{ssp.ssd_file}: no stop time")
-    h_ns, t0_ns, stop_ns = round(de.step_size * 1e9), round(t0 * 1e9), round(stop * 1e9)
-    n = (stop_ns - t0_ns) // h_ns
-    if n < 1 or t0_ns + n * h_ns != stop_ns:
-        raise SSPError(f"stop time {stop} s is not a whole number of steps of {de.step_size} s after {t0} s")
+    _, stop, _, n = experiment_steps(ssp, stop_time, "libcosim")
 
     log_output_level(CosimLogLevel.WARNING)
     w0 = time.perf_counter()
@@ -128,7 +117,7 @@ def run_libcosim(path: str | os.PathLike, stop_time: float | None = None,
     order = [c.name for c in ssp.ssd.components]  # the master's column order: by component
     columns.sort(key=lambda c: order.index(c[0].partition(".")[0]))
     w1 = time.perf_counter()
-    if not execution.simulate_until(stop_ns):
+    if not execution.simulate_until(round(stop * 1e9)):
         raise SSPError(f"{path}: libcosim simulation failed: {get_last_error_message()}")
     w2 = time.perf_counter()
     if timing is not None:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .archive import read_ssp
-from .check import check_ssp
+from .check import check_ssp, experiment_steps
 from .run import DEFAULT_OUTPUTS
 from .ssv import SSPError
 
@@ -85,17 +85,7 @@ def run_ecos(path: str | os.PathLike, stop_time: float | None = None,
     ssp = read_ssp(path)
     models = check_ssp(ssp)
     set_name = ecos_set_name(path)
-    de = ssp.ssd.default_experiment
-    if de is None or de.step_size is None:
-        raise SSPError(f"{ssp.ssd_file}: DefaultExperiment: no step size "
-                       "(osp:FixedStepAlgorithm baseStepSize)")
-    t0 = de.start_time or 0.0
-    stop = stop_time if stop_time is not None else de.stop_time
-    if stop is None:
-        raise SSPError(f"{ssp.ssd_file}: no stop time")
-    n = int(round((stop - t0) / de.step_size))
-    if n < 1 or abs(t0 + n * de.step_size - stop) > 1e-9 * max(1.0, abs(stop)):
-        raise SSPError(f"stop time {stop} s is not a whole number of steps of {de.step_size} s after {t0} s")
+    t0, stop, step, n = experiment_steps(ssp, stop_time, "Ecos")
     columns: list[str] = []
     for spec in outputs:
         comp, _, var = spec.partition(".")
@@ -115,7 +105,7 @@ def run_ecos(path: str | os.PathLike, stop_time: float | None = None,
     data = np.zeros((n + 1, len(columns)))
     times = np.zeros(n + 1)
     w0 = time.perf_counter()
-    with EcosSimulation(step_size=de.step_size, ssp_path=str(path)) as sim:
+    with EcosSimulation(step_size=step, ssp_path=str(path)) as sim:
         ids = [c.replace(".", "::", 1).encode() for c in columns]
         get, handle, val = sim._get_real, sim.sim, ctypes.c_double()
         ref = ctypes.byref(val)
