@@ -11,7 +11,7 @@ import pytest
 from conftest import ROOT, fmu_path
 from ejcosim.elastic_experiments import open_loop_ff
 from ejcosim.fmu import FMU, FMUError
-from ejcosim.model import codegen_derivatives, symbolic
+from ejcosim.model import codegen, symbolic
 from ejcosim.model.paramsets import read_ssv
 
 SRC = ROOT / "fmu_src" / "robot_model"
@@ -55,7 +55,7 @@ def test_rnea_derivatives_are_the_time_derivatives_of_the_link_torque() -> None:
 
 
 def test_derivative_code_regenerates_byte_identical(tmp_path: Path) -> None:
-    for path in codegen_derivatives.generate(tmp_path):
+    for path in codegen.generate_derivatives(tmp_path):
         assert (SRC / path.name).read_bytes() == path.read_bytes(), (
             f"{SRC / path.name} differs from a fresh generation: rerun `python -m ejcosim.model.codegen`"
         )

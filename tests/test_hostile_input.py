@@ -228,8 +228,10 @@ def _overflow_stage() -> str:
         th = f.get("theta_L")[0]
         blob = bytearray(f.serialize(f.get_state()))
         pat = struct.pack("<d", th)
-        last = blob.rfind(pat)  # the internal state follows the variables (the output theta_L[1])
-        blob[last:last + 8] = struct.pack("<d", 1e300)
+        # the internal state follows the variables: the first copy is the output theta_L[1], the
+        # second the state x (a third, in the link-acceleration cache, stays: the cache is keyed by it)
+        state = blob.find(pat, blob.find(pat) + 8)
+        blob[state:state + 8] = struct.pack("<d", 1e300)
         try:
             f.set_state(f.deserialize(bytes(blob), (0.0, 0, 0.0)))
             f._call("fmi2DoStep", f.slave.doStep, 4 * TS, TS)

@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.command == "plant-report":
         return plant_report(a.out, a.fmu or paths.fmu_path(EJR))
     if a.command == "experiments":
-        from .experiments import GROUPS, run_all
+        from .paper_experiments import GROUPS, run_all
 
         run_all(a.out, only=tuple(a.only) if a.only else GROUPS)
         print((a.out / "summary.md").read_text())

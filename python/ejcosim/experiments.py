@@ -298,35 +298,6 @@ def _csv(run: Run, path: Path, prefixes: tuple[str, ...], every: int = 4) -> Pat
     return write_csv(run.result[names][::every], path)
 
 
-#: The experiment groups of :func:`run_all`.
-GROUPS = ("step", "ptp", "cp", "elastic")
-
-
-def run_all(out: Path, progress: bool = True, only: tuple[str, ...] = GROUPS) -> dict[str, Any]:
-    """Run the paper's experiments (``only``: a subset of :data:`GROUPS`), write their figures
-    (PNG) and data (CSV) into ``out`` and the figures of merit (``summary.md``); returns them."""
-    bad = set(only) - set(GROUPS)
-    if bad:
-        raise ValueError(f"unknown experiment group(s) {sorted(bad)}: choose from {GROUPS}")
-    out.mkdir(parents=True, exist_ok=True)
-    say = print if progress else (lambda *a, **k: None)
-    summary: dict[str, Any] = {}
-
-    if "step" in only:
-        _steps(out, say)
-    if "ptp" in only:
-        _ptp(out, say, summary)
-    if "cp" in only:
-        _cp(out, say, summary)
-    if "elastic" in only:
-        from .elastic_experiments import run_elastic
-
-        run_elastic(out, say, summary)
-    (out / "summary.md").write_text(summary_markdown(summary))
-    say(f"wrote the figures, CSV files and summary.md to {out}")
-    return summary
-
-
 def _steps(out: Path, say: Any) -> None:
     """Figs. 6 and 7: velocity step and disturbance responses."""
     from . import plotting
@@ -454,9 +425,6 @@ def summary_markdown(s: Mapping[str, Any]) -> str:
         _ptp_summary(s, lines, ptp_table)
     if "cp" in s:
         _cp_summary(s, lines)
-    from .elastic_experiments import elastic_markdown
-
-    lines.extend(elastic_markdown(s))
     return "\n".join(lines)
 
 

@@ -6,7 +6,7 @@ Usage (from the repository root)::
 
 writes ``tv800_dynamics_gen.c`` and ``tv800_dynamics_gen.h`` into ``outdir`` (default
 ``fmu_src/robot_model``), and ``tv800_derivatives_gen.c`` / ``.h`` (the link torque's time
-derivatives for the elastic-joint feedforward, :mod:`ejcosim.model.codegen_derivatives`).
+derivatives for the elastic-joint feedforward, the second part of this module).
 The hand-written wrappers ``robot_model.h`` / ``robot_model.c`` (and ``rnea_derivatives.h`` /
 ``.c``) next to them are the API the FMUs use.
 
@@ -37,7 +37,7 @@ from pathlib import Path
 import casadi as ca
 
 from .. import paths
-from .symbolic import functions
+from .symbolic import derivative_functions, functions
 
 #: Base name of the generated files (``.c`` and ``.h``); also CasADi's internal-symbol prefix.
 GEN_NAME: str = "tv800_dynamics_gen"
@@ -357,6 +357,76 @@ def write_sources(sources: dict[str, str], outdir: Path) -> list[Path]:
     return paths
 
 
+# ---------------------------------------------------------------- the feedforward's derivatives
+# The time derivatives of the link torque (the elastic-joint feedforward's), in their own files
+# tv800_derivatives_gen.c / .h with the same post-processing; the API is rnea_derivatives.h.
+
+#: Base name of the generated derivative files.
+DERIV_GEN_NAME: str = "tv800_derivatives_gen"
+
+#: Derivative functions generated, in this order (keys of :func:`.symbolic.derivative_functions`).
+DERIV_GENERATED: tuple[str, ...] = ("rnea_derivatives",)
+
+
+def _derivative_header(header: str, fns: dict[str, ca.Function]) -> str:
+    """Include guard and the upper-case work-size defines ``TV800_<NAME>_SZ_*``."""
+    found = {
+        (m.group(1), m.group(2)): int(m.group(3))
+        for m in re.finditer(r"^#define (\w+)_SZ_(ARG|RES|IW|W) (\d+)$", header, flags=re.MULTILINE)
+    }
+    defines = ["", "/* Work-array sizes fixed at generation time, in elements (see tv800_dynamics_gen.h). */"]
+    for key in DERIV_GENERATED:
+        name = fns[key].name()
+        for k in ("ARG", "RES", "IW", "W"):
+            if (name, k) not in found:
+                raise RuntimeError(f"CasADi header lacks the work size {k} of {name}")
+            defines.append(f"#define {name.upper()}_SZ_{k} {found[(name, k)]}")
+    guard = DERIV_GEN_NAME.upper() + "_H"
+    tail = '#ifdef __cplusplus\n} /* extern "C" */\n#endif'
+    body = header.rstrip("\n")
+    body = (
+        (body[: -len(tail)] + "\n".join(defines) + "\n" + tail)
+        if body.endswith(tail)
+        else body + "\n" + "\n".join(defines)
+    )
+    return f"#ifndef {guard}\n#define {guard}\n\n{body}\n\n#endif /* {guard} */\n"
+
+
+def derivative_sources() -> dict[str, str]:
+    """The post-processed generated derivative sources: ``{file name: text}`` (``.c`` and ``.h``)."""
+    fns = derivative_functions(PREFIX)
+    cg = ca.CodeGenerator(DERIV_GEN_NAME + ".c", CODEGEN_OPTIONS)
+    for key in DERIV_GENERATED:
+        cg.add(fns[key])
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + "/")
+        code = (Path(tmp) / (DERIV_GEN_NAME + ".c")).read_text()
+        header = (Path(tmp) / (DERIV_GEN_NAME + ".h")).read_text()
+    banner = (
+        BANNER.format(version=ca.__version__)
+        .replace(
+            "TV800 link-side rigid-body dynamics and tool\n * kinematics",
+            "time derivatives of the TV800 link torque\n * (elastic-joint feedforward)",
+        )
+        .replace("The API to use is robot_model.h.", "The API to use is rnea_derivatives.h.")
+    )
+    code = _make_helpers_static(code)
+    if ASSUME_NONNULL:
+        code = _drop_null_checks(code)
+    code = _void_unused_parameters(code)
+    code = code.replace("#include <math.h>", f'#include <math.h>\n\n#include "{DERIV_GEN_NAME}.h"', 1)
+    _check_code(code)
+    header = _derivative_header(header, fns)
+    _check_code(header)
+    return {DERIV_GEN_NAME + ".c": banner + code, DERIV_GEN_NAME + ".h": banner + header}
+
+
+def generate_derivatives(outdir: Path | str | None = None) -> list[Path]:
+    """Write the generated derivative ``.c`` and ``.h`` into ``outdir`` (default
+    ``fmu_src/robot_model``); returns the paths written."""
+    return write_sources(derivative_sources(), Path(outdir) if outdir is not None else _default_outdir())
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: ``python -m ejcosim.model.codegen [outdir]``."""
     args = sys.argv[1:] if argv is None else argv
@@ -366,11 +436,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(args) > 1:
         print("usage: python -m ejcosim.model.codegen [outdir]", file=sys.stderr)
         return 2
-    from . import codegen_derivatives  # the feedforward's derivative functions, own files
-
-    for path in generate(args[0] if args else None):
-        print(path)
-    for path in codegen_derivatives.generate(args[0] if args else _default_outdir()):
+    for path in generate(args[0] if args else None) + generate_derivatives(args[0] if args else None):
         print(path)
     return 0
 

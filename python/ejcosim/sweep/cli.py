@@ -38,7 +38,7 @@ def run(a: argparse.Namespace) -> int:
     bad spec."""
     from dataclasses import replace
 
-    from ..cli import parse_assignment
+    from ..cli_args import parse_assignment
     from ..ssp.ssv import SSPError
     from . import plots
     from .run import SweepError, run_sweep
