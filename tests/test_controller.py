@@ -503,7 +503,7 @@ def _paper_set(which: str) -> dict[str, object]:
     ("n_G[3]", 0.0, r"n_G\[3\] = 0 refused: outside its legal range \[0.0001, 1\]"),
     ("e[4]", 0.0, r"e\[4\] = 0 refused: outside its legal range \[0.001, 100\]"),
     ("m_M[6]", 0.0, r"m_M\[6\] = 0 refused: outside its legal range \[1e-07, 0.1\]"),
-    ("k_G[5]", 0.0, r"k_G\[5\] = 0 refused: outside its legal range \[1, 1e\+07\]"),
+    ("k_G[5]", 0.0, r"k_G\[5\] = 0 refused: outside its legal range \[1e-09, 1e\+07\]"),
     ("u_max[2]", 0.0, r"u_max\[2\] = 0: the saturation must be > 0 V"),
 ])
 def test_non_physical_parameters_refused(ctrl_path, name: str, value: float, message: str) -> None:

@@ -245,7 +245,7 @@ def test_table3_before_set_refused_by_workspace_check(plant_path) -> None:
 
 @pytest.mark.parametrize("name,value,message", [
     ("m_M[3]", -1e-5, r"m_M\[3\] = -1\.0*1?e-05 refused: outside its legal range \[1e-07, 0.1\]"),
-    ("k_G[2]", 0.0, r"k_G\[2\] = 0 refused: outside its legal range \[1, 1e\+07\]"),
+    ("k_G[2]", 0.0, r"k_G\[2\] = 0 refused: outside its legal range \[1e-09, 1e\+07\]"),
     ("n_G[1]", 0.0, r"n_G\[1\] = 0 refused: outside its legal range \[0.0001, 1\]"),
     ("d_L[4]", -1.0, r"d_L\[4\] = -1 refused"),
     ("q0[5]", 3.0, r"q0\[5\] = 171.887 deg is outside the joint limits \[-120, 120\] deg"),

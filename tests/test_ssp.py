@@ -282,8 +282,8 @@ def _set(ps: ParameterSet, **kw: object) -> None:
     (dict(name="kG[2]"), r"Parameter 'kG\[2\]': ElasticJointRobot .* has no variable of that name "
                          r"\(did you mean 'k_G"),
     (dict(unit="N.m"), r"unit mismatch: 'N.m' for ElasticJointRobot.k_G\[2\], whose unit is 'N.m/rad'"),
-    (dict(value=-4.0e4), r"value -40000.0 is outside ElasticJointRobot.k_G\[2\]'s range \[0, inf\]"),
-    (dict(value=0.0), r"refused by ElasticJointRobot at initialisation: .*k_G"),
+    (dict(value=-4.0e4), r"value -40000.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1e-09, 1e\+07\]"),
+    (dict(value=0.0), r"value 0.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1e-09, 1e\+07\]"),
     (dict(type="Integer", value=40000), r"type mismatch: ssv:Integer for the Real variable "
                                         r"ElasticJointRobot.k_G\[2\]"),
 ])
@@ -369,7 +369,7 @@ DEFECTS = {
     "parameter out of the FMU's range": (
         lambda d: _edit(d / "parameters" / "TV800_nominal.ssv", '<ssv:Real value="0.02" unit="1" />',
                         '<ssv:Real value="2.0" unit="1" />'),
-        r"Parameter 'n_G\[6\]': value 2.0 is outside ElasticJointRobot.n_G\[6\]'s range \[0, 1\]"),
+        r"Parameter 'n_G\[6\]': value 2.0 is outside ElasticJointRobot.n_G\[6\]'s range \[0.0001, 1\]"),
     "connection from an input": (
         lambda d: _edit(d / "SystemStructure.ssd", 'startConnector="theta_M[1]"', 'startConnector="u[1]"'),
         r"Connection 'ElasticJointRobot.u\[1\] -> MotionController.theta_M\[1\]': must go from an output "

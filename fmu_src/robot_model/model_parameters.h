@@ -64,7 +64,7 @@
     S(Real, XZ6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia XZ6") \
     S(Real, YZ6, parameter, fixed, exact, "kg.m2", -TV800_PI_MAX, TV800_PI_MAX, WHAT "base product of inertia YZ6") \
     A(Real, m_M, 6, parameter, fixed, exact, "kg.m2", 1e-7, 0.1, WHAT "motor inertia m_M") \
-    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 1, 1e7, WHAT "gear stiffness k_G") \
+    A(Real, k_G, 6, parameter, fixed, exact, "N.m/rad", 1e-9, 1e7, WHAT "gear stiffness k_G (tiny: a decoupled joint)") \
     A(Real, d_M, 6, parameter, fixed, exact, "N.m.s/rad", 0, 10, WHAT "motor viscous friction d_M") \
     A(Real, d_L, 6, parameter, fixed, exact, "N.m.s/rad", 0, 1e4, WHAT "link viscous friction d_L") \
     A(Real, d_G, 6, parameter, fixed, exact, "N.m.s/rad", 0, 1e4, WHAT "gear damping d_G") \
