@@ -282,8 +282,8 @@ def _set(ps: ParameterSet, **kw: object) -> None:
     (dict(name="kG[2]"), r"Parameter 'kG\[2\]': ElasticJointRobot .* has no variable of that name "
                          r"\(did you mean 'k_G"),
     (dict(unit="N.m"), r"unit mismatch: 'N.m' for ElasticJointRobot.k_G\[2\], whose unit is 'N.m/rad'"),
-    (dict(value=-4.0e4), r"value -40000.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1, 1e\+07\]"),
-    (dict(value=0.0), r"value 0.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1, 1e\+07\]"),
+    (dict(value=-4.0e4), r"value -40000.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1e-09, 1e\+07\]"),
+    (dict(value=0.0), r"value 0.0 is outside ElasticJointRobot.k_G\[2\]'s range \[1e-09, 1e\+07\]"),
     (dict(type="Integer", value=40000), r"type mismatch: ssv:Integer for the Real variable "
                                         r"ElasticJointRobot.k_G\[2\]"),
 ])
