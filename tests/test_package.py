@@ -120,3 +120,35 @@ def test_every_module_imports() -> None:
         except Exception as e:  # noqa: BLE001 - any import-time failure is the finding
             failed.append(f"{m.name}: {e!r}")
     assert not failed, "\n".join(failed)
+
+
+def test_every_from_import_of_the_package_resolves() -> None:
+    """Every ``from ejcosim… import name`` in the package, the lazy ones inside functions too,
+    names something that exists (a function-level import of a removed name fails only when that
+    command runs, which the import test above does not reach)."""
+    import importlib
+
+    src = ROOT / "python"
+    missing = []
+    for p in sorted(src.rglob("*.py")):
+        parts = list(p.relative_to(src).with_suffix("").parts)
+        package = parts[:-1] if parts[-1] != "__init__" else parts[:-1]
+        for node in ast.walk(ast.parse(p.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                base = package[:len(package) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("ejcosim"):
+                continue
+            module = importlib.import_module(target)
+            for alias in node.names:
+                if hasattr(module, alias.name):
+                    continue
+                try:
+                    importlib.import_module(f"{target}.{alias.name}")
+                except ImportError:
+                    missing.append(f"{p.relative_to(ROOT)}:{node.lineno}: {target} has no {alias.name}")
+    assert not missing, "\n".join(missing)
