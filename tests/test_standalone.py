@@ -2,9 +2,9 @@
 and every "SPEC n.m" reference resolves in docs/spec.md.
 
 The scan covers the tracked files of python/, tests/, ssp/, .ci/, the Makefile and pyproject.toml
-(git ls-files; the working tree when the folder is not a git checkout). Refused: the sibling folder
-../shared, any path above the repository root (``ROOT.parent``, ``Path(__file__).parents[n]``
-past the root, ``../..``) and absolute /work paths.
+(git ls-files; the working tree when the folder is not a git checkout). Refused: the sibling
+folder shared/ beside the checkout, any path above the repository root (``ROOT.parent``,
+``Path(__file__).parents[n]`` past the root, ``../..``) and absolute /work paths.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ SELF = Path(__file__).resolve().relative_to(ROOT)
 
 #: (reason, pattern).
 FORBIDDEN: tuple[tuple[str, re.Pattern[str]], ...] = (
-    ("the sibling folder ../shared", re.compile(r"\.\.[/\\]shared\b")),
+    ("the sibling folder shared/ beside the checkout", re.compile(r"\.\.[/\\]" r"shared\b")),
     ("a path above the repository root", re.compile(r"\b(?:ROOT|root|checkout_root\(\))\.parent\b")),
     ("a path above the repository root", re.compile(r"\.\.[/\\]\.\.(?:[/\\]|\b)")),
     ("an absolute /work path", re.compile(r"(?<![\w.:-])/wor[k](?=[/\"'\s]|$)")),
@@ -76,7 +76,7 @@ def test_no_tracked_file_refers_outside_the_repository() -> None:
 
 
 @pytest.mark.parametrize("line", [
-    'PARAMS = ROOT.parent / "shared" / "reference" / "tv800_params.json"',
+    'PARAMS = ROOT.parent / "sha' 'red" / "reference" / "tv800_params.json"',
     "see ../" "shared/reference/tv800_geometry.md",
     'cp -r ../../elsewhere .',
     'data = Path("/wor' 'k/shared/reference")',
