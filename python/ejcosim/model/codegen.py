@@ -314,24 +314,33 @@ def _post_header(header: str, fns: dict[str, ca.Function]) -> str:
     return f"#ifndef {guard}\n#define {guard}\n\n{body}\n\n#endif /* {guard} */\n"
 
 
-def generate_sources() -> dict[str, str]:
-    """The post-processed generated sources: ``{file name: text}`` (``.c`` and ``.h``)."""
-    fns = functions(PREFIX, c_layout=True)
-    cg = ca.CodeGenerator(GEN_NAME + ".c", CODEGEN_OPTIONS)
-    for key in GENERATED:
-        cg.add(fns[key])
+def _emit(gen_name: str, fns: list[ca.Function], reorder: bool) -> tuple[str, str]:
+    """CasADi's C for ``fns`` as ``gen_name``.c / .h, the .c post-processed (static helpers, no
+    NULL tests if ASSUME_NONNULL, re-ordered for registers if ``reorder``, void-cast unused
+    parameters, its own header included) and checked; returns (code, raw header)."""
+    cg = ca.CodeGenerator(gen_name + ".c", CODEGEN_OPTIONS)
+    for f in fns:
+        cg.add(f)
     with tempfile.TemporaryDirectory() as tmp:
         cg.generate(tmp + "/")
-        code = (Path(tmp) / (GEN_NAME + ".c")).read_text()
-        header = (Path(tmp) / (GEN_NAME + ".h")).read_text()
-    banner = BANNER.format(version=ca.__version__)
+        code = (Path(tmp) / (gen_name + ".c")).read_text()
+        header = (Path(tmp) / (gen_name + ".h")).read_text()
     code = _make_helpers_static(code)
     if ASSUME_NONNULL:
         code = _drop_null_checks(code)
-        code = _reorder_for_registers(code)
+        if reorder:
+            code = _reorder_for_registers(code)
     code = _void_unused_parameters(code)
-    code = code.replace('#include <math.h>', f'#include <math.h>\n\n#include "{GEN_NAME}.h"', 1)
+    code = code.replace("#include <math.h>", f'#include <math.h>\n\n#include "{gen_name}.h"', 1)
     _check_code(code)
+    return code, header
+
+
+def generate_sources() -> dict[str, str]:
+    """The post-processed generated sources: ``{file name: text}`` (``.c`` and ``.h``)."""
+    fns = functions(PREFIX, c_layout=True)
+    code, header = _emit(GEN_NAME, [fns[key] for key in GENERATED], reorder=True)
+    banner = BANNER.format(version=ca.__version__)
     header = _post_header(header, fns)
     _check_code(header)
     return {GEN_NAME + ".c": banner + code, GEN_NAME + ".h": banner + header}
@@ -395,13 +404,7 @@ def _derivative_header(header: str, fns: dict[str, ca.Function]) -> str:
 def derivative_sources() -> dict[str, str]:
     """The post-processed generated derivative sources: ``{file name: text}`` (``.c`` and ``.h``)."""
     fns = derivative_functions(PREFIX)
-    cg = ca.CodeGenerator(DERIV_GEN_NAME + ".c", CODEGEN_OPTIONS)
-    for key in DERIV_GENERATED:
-        cg.add(fns[key])
-    with tempfile.TemporaryDirectory() as tmp:
-        cg.generate(tmp + "/")
-        code = (Path(tmp) / (DERIV_GEN_NAME + ".c")).read_text()
-        header = (Path(tmp) / (DERIV_GEN_NAME + ".h")).read_text()
+    code, header = _emit(DERIV_GEN_NAME, [fns[key] for key in DERIV_GENERATED], reorder=False)
     banner = (
         BANNER.format(version=ca.__version__)
         .replace(
@@ -410,12 +413,6 @@ def derivative_sources() -> dict[str, str]:
         )
         .replace("The API to use is robot_model.h.", "The API to use is rnea_derivatives.h.")
     )
-    code = _make_helpers_static(code)
-    if ASSUME_NONNULL:
-        code = _drop_null_checks(code)
-    code = _void_unused_parameters(code)
-    code = code.replace("#include <math.h>", f'#include <math.h>\n\n#include "{DERIV_GEN_NAME}.h"', 1)
-    _check_code(code)
     header = _derivative_header(header, fns)
     _check_code(header)
     return {DERIV_GEN_NAME + ".c": banner + code, DERIV_GEN_NAME + ".h": banner + header}
