@@ -39,6 +39,7 @@ from .experiments import (
     cp_metrics,
     cp_window,
     db,
+    deflected_start,
     initial_posture,
     ptp_timing,
     run_closed_loop,
@@ -64,10 +65,7 @@ def held_start(q: np.ndarray, model: PlantParameters, ff: str, gravity: float = 
     (the controller model's static deflection)."""
     if ff == "rigid":
         return np.asarray(q, dtype=float)
-    from .model import symbolic
-
-    g = np.asarray(symbolic.functions()["gravity"](q, model.pi_vector(), gravity)).ravel()
-    return np.asarray(q, dtype=float) + g / model.array("k_G")
+    return deflected_start(q, model, gravity)
 
 
 def scaled_model(p: PlantParameters, k_G: float = 1.0, mass: float = 1.0) -> PlantParameters:

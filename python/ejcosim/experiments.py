@@ -50,14 +50,17 @@ def run_closed_loop(stop_time: float, parameters: Mapping[str, Mapping[str, Any]
     return Run(label, params, result)
 
 
-def deflected_start(q: np.ndarray) -> np.ndarray:
-    """Motor-side start posture q0 (rad) for a steady start with the static deflection
-    compensation on: q + K_G⁻¹ g_L(q), nominal parameters (SPEC 4.6)."""
+def deflected_start(q: np.ndarray, model: Any = None, gravity: float = 9.81) -> np.ndarray:
+    """Motor-side start posture n_G θ_M (rad) at which a servo compensating the static deflection
+    holds the arm at rest on the link posture q (rad): q + K_G⁻¹ g_L(q) of ``model`` (a
+    :class:`~ejcosim.model.paramsets.PlantParameters`; default the nominal set), SPEC 4.6."""
+    from .model import symbolic
     from .model.paramsets import read_ssv
-    from .model.pinocchio_reference import PinocchioArm
 
-    p = read_ssv(paths.parameter_set("TV800_nominal"))
-    return np.asarray(q) + PinocchioArm(p.pi_vector()).gravity(np.asarray(q)) / p.array("k_G")
+    p = read_ssv(paths.parameter_set("TV800_nominal")) if model is None else model
+    q = np.asarray(q, dtype=float)
+    g = np.asarray(symbolic.functions()["gravity"](q, p.pi_vector(), gravity)).ravel()
+    return q + g / p.array("k_G")
 
 
 def switches(tvfb: bool = True, ff: bool = True, friction: bool = True, deflection: bool = False,
