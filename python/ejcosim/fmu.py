@@ -195,6 +195,13 @@ class FMU:
         fn.restype = ctypes.c_int
         return fn
 
+    def address(self, function: str) -> int:
+        """The address of the FMI function ``function`` of the loaded binary (for compiled code
+        that calls it, e.g. the master's compiled loop)."""
+        if self.slave is None:
+            raise FMUError(f"{self.name}: the instance has been freed")
+        return ctypes.cast(getattr(self.slave.dll, function), ctypes.c_void_p).value
+
     def setup_experiment(self, start_time: float = 0.0) -> None:
         """fmi2SetupExperiment without tolerance or stop time; the clock starts at ``start_time`` (s)."""
         self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start_time)

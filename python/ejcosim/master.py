@@ -19,10 +19,17 @@ communication point to their own grid t0 + n·h (``fmu_grid_step``), so the resu
 bit-identical under all three.
 
 Initial values are propagated in initialization mode (outputs → inputs, in order, twice) and
-again after it. The hot loop calls the FMI functions through ctypes on preallocated value
-reference and value arrays: one fmi2GetReal per connected source group writes straight into the
-destination's input buffer, one fmi2SetReal and one fmi2DoStep per component, one fmi2GetReal per
-recorded component into the preallocated result row — no Python objects per step.
+again after it. The hot loop calls the FMI functions on preallocated value reference and value
+arrays: one fmi2GetReal per connected source group writes straight into the destination's input
+buffer, one fmi2SetReal and one fmi2DoStep per component, one fmi2GetReal per recorded component
+into the preallocated result row — no Python objects per step.
+
+Loop (:data:`LOOPS`, ``Master(loop=...)``): ``"compiled"`` runs that loop in C
+(:mod:`ejcosim._loop`, compiled at first use and cached), one call per chunk of steps, on the FMI
+function pointers of the binaries fmpy loaded; ``"python"`` makes the same calls through ctypes,
+one per FMI call; ``"auto"`` (default) is compiled when a C compiler is available, else Python,
+with one warning naming why. Both make the same FMI calls with the same arguments: the results
+are bit-identical, errors give the same :class:`MasterError`.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ import ctypes
 import os
 import sys
 import time as _time
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,18 +46,23 @@ from typing import Any
 
 import numpy as np
 
+from . import _loop as _cloop
 from . import paths
 from .errors import EjcosimError
 from .fmu import FMU, FMUError
 from .names import COMPONENTS, EJR, MC, TG
 
-__all__ = ["CLOCKS", "Connection", "Master", "MasterError", "communication_points",
+__all__ = ["CLOCKS", "LOOPS", "Connection", "Master", "MasterError", "communication_points",
            "default_system", "simulate"]
 
 #: The paper's control period and the default communication step (s).
 STEP = 0.00025
 #: The master clocks (module docstring): t0 + k·h, integer nanoseconds, accumulated t += h.
 CLOCKS = ("float", "ns", "accumulated")
+#: The stepping loops (module docstring): compiled if available, compiled, Python.
+LOOPS = ("auto", "compiled", "python")
+#: Reasons the compiled loop was unavailable that have been warned about (one warning each).
+_WARNED: set[str] = set()
 #: Steps per history buffer of the hot loop (rows flushed into the result at once).
 _CHUNK = 4096
 #: Pointer to double, the type of the hot loop's fixed value-buffer arguments.
@@ -59,8 +72,6 @@ _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 def _double_p(address: int) -> Any:
     """A POINTER(c_double) to ``address``."""
     return ctypes.cast(address, _DOUBLE_P)
-
-
 
 
 def communication_points(clock: str, t0: float, h: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -128,13 +139,16 @@ class Master:
 
     ``components``: name → ``.fmu`` path; ``connections``: the wiring; ``order``: step order
     (default: the order of ``components``); ``step``: communication step h (s);
-    ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``; ``clock``: ``"float"`` or ``"ns"``
-    (module docstring).
+    ``algorithm``: ``"gauss-seidel"`` or ``"jacobi"``; ``clock``: one of :data:`CLOCKS`;
+    ``loop``: one of :data:`LOOPS` (module docstring).
     """
 
     def __init__(self, components: Mapping[str, str | Path], connections: Sequence[Connection],
                  order: Sequence[str] | None = None, step: float = STEP,
-                 algorithm: str = "gauss-seidel", clock: str = "float") -> None:
+                 algorithm: str = "gauss-seidel", clock: str = "float", loop: str = "auto") -> None:
+        if loop not in LOOPS:
+            raise ValueError(f"loop must be one of {', '.join(LOOPS)}, not {loop!r}")
+        self.loop = loop
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise ValueError(f"algorithm must be 'gauss-seidel' or 'jacobi', not {algorithm!r}")
         if not step > 0:
@@ -260,11 +274,13 @@ class Master:
             data = np.zeros((n_steps + 1, len(columns)))
             events = self._events(comps, stimuli, start_time)
             self._initialize(comps, start_time)
+            lib = self._library()  # built at the first use in this environment (set-up time)
             w1 = _time.perf_counter()
-            self._loop(comps, data, start_time, n_steps, progress, events)
+            self._loop(comps, data, start_time, n_steps, progress, events, lib)
             w2 = _time.perf_counter()
-            #: wall times (s) of the last run: set-up (load, instantiate, initialise) and stepping
-            self.timing = {"setup_s": w1 - w0, "loop_s": w2 - w1, "steps": n_steps}
+            #: wall times (s) of the last run: set-up (load, instantiate, initialise) and stepping,
+            #: and the loop that stepped (``"compiled"`` or ``"python"``)
+            self.timing = {"setup_s": w1 - w0, "loop_s": w2 - w1, "steps": n_steps, "loop": self._ran}
         finally:
             for c in comps.values():
                 c.fmu.free()
@@ -348,9 +364,25 @@ class Master:
         if n and comp.set(comp.handle, comp.in_vr, ctypes.c_size_t(n), comp.in_val) > 1:
             raise _call_error(comp, "fmi2SetReal" + (" (initial values)" if initial else ""), t)
 
+    def _library(self) -> Any:
+        """The compiled loop's library for :attr:`loop`, or None for the Python loop (``"auto"``
+        without a usable compiler: one warning per reason and process)."""
+        if self.loop == "python":
+            return None
+        try:
+            return _cloop.library()
+        except _cloop.LoopUnavailable as e:
+            if self.loop == "compiled":
+                raise MasterError(f"loop='compiled': {e}") from None
+            if str(e) not in _WARNED:
+                _WARNED.add(str(e))
+                warnings.warn(f"ejcosim master: the compiled loop is unavailable, the Python loop runs "
+                              f"(about twice the stepping time): {e}", RuntimeWarning, stacklevel=3)
+            return None
+
     def _loop(self, comps: dict[str, _Component], data: np.ndarray, t0: float, n_steps: int,
-              progress: bool, events: list[tuple[int, _Component, Any, Any]]) -> None:
-        """Step all components n_steps times (the hot loop: ctypes calls on ready arguments only).
+              progress: bool, events: list[tuple[int, _Component, Any, Any]], lib: Any) -> None:
+        """Step all components n_steps times, recording into ``data``.
 
         Per step and component: one fmi2GetReal per source group, one fmi2SetReal, one
         fmi2DoStep — and nothing else: the recorded outputs are taken from those transfers.
@@ -359,28 +391,58 @@ class Master:
         instead of a fixed input buffer; recorded outputs that no connection carries are
         appended to a group from the same source when one exists (fetched with it, after the
         destination's inputs) and else read by one extra fmi2GetReal per component and step.
+        The steps run in the compiled loop ``lib`` (one call per chunk, or per progress tick) or,
+        if it is None, in the Python loop (:meth:`_library`); both make exactly these calls.
         """
         ordered = [comps[n] for n in self.order]
         pos = {c.name: i for i, c in enumerate(ordered)}
         jacobi = self.algorithm == "jacobi"
         times, steps = self.time_sequence(t0, n_steps)
-        t_list = times.tolist()
-        h_list = None if self.clock == "float" else steps.tolist()
-        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t0), 1  # one: fmi2True
         chunk = min(n_steps, _CHUNK)
         plan, flush, recorders, keep = self._plan(ordered, pos, jacobi, chunk)
+        self._ran = "python" if lib is None else "compiled"
 
         def record(k: int) -> None:  # every recorded output into row k by its own get (start, end)
             for c in ordered:
                 if c.rec_n:
                     row = (ctypes.c_double * c.rec_n)()
                     if c.get(c.handle, c.rec_vr, ctypes.c_size_t(c.rec_n), row) > 1:
-                        raise _call_error(c, "fmi2GetReal", t_list[k])
+                        raise _call_error(c, "fmi2GetReal", float(times[k]))
                     data[k, c.rec_col:c.rec_col + c.rec_n] = row
 
         record(0)
-        tick = max(1, n_steps // 20)
+        tick = max(1, n_steps // 20) if progress else n_steps
         wall = _time.perf_counter()
+
+        def ticked(k: int) -> None:  # progress after step k - 1 (k steps done)
+            if progress and k % tick == 0:
+                el = _time.perf_counter() - wall
+                sys.stderr.write(f"\r  {100 * k / n_steps:5.1f} %  t = {times[k]:8.4f} s  "
+                                 f"({k * self.step / el:5.1f}x real time)")
+                sys.stderr.flush()
+
+        if lib is None:
+            self._loop_python(plan, flush, recorders, events, data, times, steps, jacobi, chunk, n_steps,
+                              tick, ticked)
+        else:
+            self._loop_compiled(lib, ordered, pos, plan, flush, recorders, events, data, times, steps,
+                                jacobi, chunk, n_steps, tick, ticked)
+        if progress:
+            sys.stderr.write("\n")
+        record(n_steps)
+        del keep  # the buffers the raw pointers pointed into
+        for c in ordered:
+            c.fmu.set_clock(t0, n_steps, self.step)
+
+    def _loop_python(self, plan: list[tuple[Any, ...]], flush: list[tuple[np.ndarray, int, int, int]],
+                     recorders: list[tuple[Any, ...]], events: list[tuple[int, _Component, Any, Any]],
+                     data: np.ndarray, times: np.ndarray, steps: np.ndarray, jacobi: bool, chunk: int,
+                     n_steps: int, tick: int, ticked: Any) -> None:
+        """The stepping loop in Python: the calls of :meth:`_loop` through ctypes, on the ready
+        arguments of :meth:`_plan` only (times ``times`` and step sizes ``steps`` in s)."""
+        t_list = times.tolist()
+        h_list = None if self.clock == "float" else steps.tolist()
+        c_h, c_t, one = ctypes.c_double(steps[0]), ctypes.c_double(t_list[0]), 1  # one: fmi2True
         ev = 0
         next_event = events[0][0] if events else -1
         for k0 in range(0, n_steps, chunk):
@@ -417,19 +479,57 @@ class Master:
                     ptr.value = base + r * rb
                     if get(handle, vr, n, ptr) > 1:
                         raise _call_error(c, "fmi2GetReal", t_list[k + 1])
-                if progress and (k + 1) % tick == 0:
-                    el = _time.perf_counter() - wall
-                    sys.stderr.write(f"\r  {100 * (k + 1) / n_steps:5.1f} %  t = {t_list[k + 1]:8.4f} s  "
-                                     f"({(k + 1) * self.step / el:5.1f}x real time)")
-                    sys.stderr.flush()
+                if (k + 1) % tick == 0:
+                    ticked(k + 1)
             for buf, off, col, shift in flush:  # rows of this chunk into the result
                 data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
-        if progress:
-            sys.stderr.write("\n")
-        record(n_steps)
-        del keep  # the buffers the raw pointers pointed into
-        for c in ordered:
-            c.fmu.set_clock(t0, n_steps, self.step)
+
+    def _loop_compiled(self, lib: Any, ordered: list[_Component], pos: dict[str, int],
+                       plan: list[tuple[Any, ...]], flush: list[tuple[np.ndarray, int, int, int]],
+                       recorders: list[tuple[Any, ...]], events: list[tuple[int, _Component, Any, Any]],
+                       data: np.ndarray, times: np.ndarray, steps: np.ndarray, jacobi: bool, chunk: int,
+                       n_steps: int, tick: int, ticked: Any) -> None:
+        """The stepping loop in C (:mod:`ejcosim._loop`): the plan of :meth:`_plan` as the C
+        structures (the same value-reference arrays and buffers), one ``ejl_run`` per chunk of
+        steps (cut at the progress ticks); a failed call raises the Python loop's error."""
+        addr = ctypes.addressof
+        keep: list[Any] = []  # every structure array the C plan points into
+        cc = (_cloop.Comp * len(plan))()
+        for i, (c, _, _, _, in_vr, n_in, _, base, rb, groups) in enumerate(plan):
+            gg = (_cloop.Group * max(len(groups), 1))()
+            for j, (_, _, svr, sn, _, off, src) in enumerate(groups):
+                gg[j] = _cloop.Group(src.handle.value, src.fmu.address("fmi2GetReal"), addr(svr), sn,
+                                     off // 8, pos[src.name])
+            cc[i] = _cloop.Comp(c.handle.value, c.fmu.address("fmi2SetReal"), c.fmu.address("fmi2DoStep"),
+                                addr(in_vr), n_in or 0, base, rb // 8, addr(gg), len(groups))
+            keep.append(gg)
+        rr = (_cloop.Recorder * max(len(recorders), 1))()
+        for j, (c, _, _, vr, n, _, base, _) in enumerate(recorders):
+            rr[j] = _cloop.Recorder(c.handle.value, c.fmu.address("fmi2GetReal"), addr(vr), n, base,
+                                    pos[c.name])
+        ee = (_cloop.Event * max(len(events), 1))()
+        for j, (k, c, vr, val) in enumerate(events):
+            ee[j] = _cloop.Event(k, c.handle.value, c.fmu.address("fmi2SetReal"), vr[0], val[0], pos[c.name])
+        t_arr = np.ascontiguousarray(times, dtype=np.float64)
+        h_arr = np.ascontiguousarray(steps, dtype=np.float64)
+        cplan = _cloop.Plan(addr(cc), len(plan), int(jacobi), addr(rr), len(recorders), addr(ee), len(events),
+                            t_arr.ctypes.data, h_arr.ctypes.data)
+        state = _cloop.State(0, 0, 0, 0)
+        p_plan, p_state, run = ctypes.byref(cplan), ctypes.byref(state), lib.ejl_run
+        for k0 in range(0, n_steps, chunk):
+            k1 = min(n_steps, k0 + chunk)
+            k = k0
+            while k < k1:
+                ke = min(k1, (k // tick + 1) * tick)
+                if run(p_plan, k0, k, ke, p_state):
+                    kf = state.k + (state.call == 4)  # a recorder reads the outputs at t_{k+1}
+                    raise _call_error(ordered[state.comp], _cloop.CALLS[state.call], float(times[kf]))
+                k = ke
+                if k % tick == 0:
+                    ticked(k)
+            for buf, off, col, shift in flush:  # rows of this chunk into the result
+                data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
+        del keep, cc, rr, ee, t_arr, h_arr
 
     def _plan(self, ordered: list[_Component], pos: dict[str, int], jacobi: bool,
               chunk: int) -> tuple[list[tuple[Any, ...]], list[tuple[np.ndarray, int, int, int]],

@@ -40,17 +40,15 @@ from __future__ import annotations
 
 import hashlib
 import os
-import subprocess
 import tempfile
-import threading
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from .. import cbuild, paths
 from .. import control_law as cl
-from .. import paths
 from ..model import symbolic
 from ..model.geometry import GRAVITY, NJ
 from ..model.parameters import ALL_BASE_NAMES, NPI
@@ -296,9 +294,6 @@ class Functions:
         )
 
 
-_CACHE_LOCK = threading.Lock()
-
-
 def cache_dir() -> Path:
     """Where compiled simulators are kept: :func:`ejcosim.paths.cache_dir` (``$EJCOSIM_CACHE_DIR``,
     else the user cache folder ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim``)."""
@@ -317,18 +312,16 @@ def _source_key(n_sub: int, flags: str) -> str:
 
 def library_path(n_sub: int = 1, flags: str = "-O1") -> Path:
     """Where the compiled simulator for these settings is (or will be) cached."""
-    return cache_dir() / f"ej_sim_{_source_key(n_sub, flags)}.so"
+    return cbuild.library_path("ej_sim", _source_key(n_sub, flags))
 
 
 def compiled_library(n_sub: int = 1, flags: str = "-O1", progress=None) -> Path:
-    """The shared library of the simulator's functions: generated C compiled once (``gcc``, ~20–30
-    s) and cached by :func:`_source_key`. ``progress``: optional callable for status messages."""
-    lib = library_path(n_sub, flags)
-    with _CACHE_LOCK:
-        if lib.is_file():
-            return lib
+    """The shared library of the simulator's functions: generated C compiled once (~20–30 s) and
+    cached by :func:`_source_key` (:func:`ejcosim.cbuild.cached_library`). ``progress``: optional
+    callable for status messages."""
+
+    def source() -> str:
         fn = Functions(n_sub)
-        c_file = lib.with_suffix(f".{os.getpid()}.c")
         cg = ca.CodeGenerator("ej_sim.c", {"with_header": False})
         for f in (fn.sample, fn.sample_sens, fn.init):
             cg.add(f)
@@ -339,24 +332,10 @@ def compiled_library(n_sub: int = 1, flags: str = "-O1", progress=None) -> Path:
                 cg.generate()
             finally:
                 os.chdir(cwd)
-            src = (Path(tmp) / "ej_sim.c").read_text()
-        if progress:
-            progress(
-                f"compiling the closed-loop simulator ({len(src) // 1000} kB of C, gcc {flags}; "
-                f"cached as {lib})"
-            )
-        c_file.write_text(src)
-        tmp_lib = lib.with_suffix(f".{os.getpid()}.tmp")
-        try:
-            subprocess.run(["gcc", "-shared", "-fPIC", flags, "-o", str(tmp_lib), str(c_file)], check=True)
-            os.replace(tmp_lib, lib)
-            for old in lib.parent.glob("ej_sim_*.so"):  # libraries of older sources
-                if old != lib:
-                    old.unlink(missing_ok=True)
-        finally:
-            c_file.unlink(missing_ok=True)
-            tmp_lib.unlink(missing_ok=True)
-    return lib
+            return (Path(tmp) / "ej_sim.c").read_text()
+
+    return cbuild.cached_library("ej_sim", _source_key(n_sub, flags), source, [flags],
+                                 what="the closed-loop simulator", progress=progress)
 
 
 class Simulator:
