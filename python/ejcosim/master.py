@@ -613,10 +613,10 @@ class Master:
 
     def write_plan(self, path: str | Path, unzip_dir: str | Path, stop_time: float,
                    parameters: Mapping[str, Mapping[str, Any]] | None = None, outputs: Iterable[str] = (),
-                   start_time: float = 0.0) -> list[str]:
+                   start_time: float = 0.0, stimuli: Iterable[tuple[float, str, float]] = ()) -> list[str]:
         """Write the plan of :meth:`run` for tests/c/closed_loop_harness.c: the same components
-        (extracted into ``unzip_dir``), parameters, initialisation transfers and per-step FMI
-        calls on the same value references, so that the harness calls exactly what this master
+        (extracted into ``unzip_dir``), parameters, initialisation transfers, stimuli and per-step
+        FMI calls on the same value references, so that the harness calls exactly what this master
         calls (the file format is in the harness). Returns the result's column names."""
         from fmpy import extract
 
@@ -630,7 +630,8 @@ class Master:
             pos = {c.name: i for i, c in enumerate(ordered)}
             plan, flush, recorders, keep = self._plan(ordered, pos, self.algorithm == "jacobi",
                                                       min(n_steps, _CHUNK))
-            lines = [f"{len(ordered)} {int(self.algorithm == 'jacobi')} {int(self.clock == 'ns')} "
+            events = self._events(comps, stimuli, start_time)
+            lines = [f"{len(ordered)} {int(self.algorithm == 'jacobi')} {CLOCKS.index(self.clock)} "
                      f"{start_time!r} {h!r} {n_steps} {len(columns)}"]
             for i, c in enumerate(ordered):
                 md = c.fmu.md
@@ -663,6 +664,9 @@ class Master:
                 where[id(keep[len(ordered) + j])] = (pos[r[0].name], 1)
             lines.append(f"{len(flush)} " + " ".join(
                 f"{where[id(b)][0]} {where[id(b)][1]} {off} {col} {shift}" for b, off, col, shift in flush))
+            # stimuli: step, component, vr, value
+            lines.append(f"{len(events)} " + " ".join(
+                f"{k} {pos[c.name]} {vr[0]} {val[0]!r}" for k, c, vr, val in events))
             del keep
         finally:
             for c in comps.values():
@@ -691,11 +695,11 @@ CLOSED_LOOP_CONNECTIONS: tuple[Connection, ...] = tuple(
 
 
 def default_system(fmu_dir: str | Path | None = None, algorithm: str = "gauss-seidel",
-                   clock: str = "float") -> Master:
+                   clock: str = "float", loop: str = "auto") -> Master:
     """The paper's closed loop from the built FMUs in :func:`ejcosim.paths.fmu_dir` (``fmu_dir``,
-    else ``$EJCOSIM_FMU_DIR``, else the checkout's ``fmus/``)."""
+    else ``$EJCOSIM_FMU_DIR``, else the checkout's ``fmus/``); ``loop``: :data:`LOOPS`."""
     comps = {n: paths.fmu_path(n, fmu_dir) for n in COMPONENTS}
-    return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm, clock=clock)
+    return Master(comps, CLOSED_LOOP_CONNECTIONS, algorithm=algorithm, clock=clock, loop=loop)
 
 
 def simulate(stop_time: float, parameters: Mapping[str, Mapping[str, Any]] | None = None,

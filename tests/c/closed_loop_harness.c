@@ -2,12 +2,13 @@
  * closed_loop_harness.c — the floor of the fmpy master's cost: a minimal C master that loads the
  * built FMUs (dlopen of their binaries) and steps them exactly as python/ejcosim/master.py does,
  * with the same FMI calls in the same order on the same value references (`make bench` runs both
- * in one process run, interleaved, and prints the ratio; tests/test_master.py checks that both
- * give bit-identical results).
+ * in one process run, interleaved, and prints the ratio; tests/test_master_loop.py checks that
+ * both give bit-identical results).
  *
  * usage: closed_loop_harness PLAN OUT [REPEAT]
  *   PLAN  a plan written by ejcosim.master.Master.write_plan (text, whitespace separated):
- *           ncomp algorithm(0 Gauss-Seidel, 1 Jacobi) clock(0 float, 1 ns) t0 h nsteps ncols
+ *           ncomp algorithm(0 Gauss-Seidel, 1 Jacobi) clock(0 float, 1 ns, 2 accumulated) t0 h
+ *           nsteps ncols
  *         then per component, in step order:
  *           name so_path guid resource_uri
  *           nparams { type(0 Real, 1 Integer, 2 Boolean) vr value }
@@ -16,6 +17,8 @@
  *           nrec col { vr }               all recorded outputs (read at t0 and at the end)
  *         and last the result columns carried by transfers and extra gets:
  *           nflush { component buffer(0 input history, 1 extra gets) column result_column shift }
+ *         and the stimuli, sorted by step (one fmi2SetReal of one value before step k's transfers):
+ *           nev { step component vr value }
  *         A group's first n_connected values are the destination's inputs (they follow the
  *         previous group's values); the rest are recorded outputs fetched with them. With
  *         history, each step's inputs go to a new row of the component's history buffer (the
@@ -40,6 +43,16 @@
 #define MAXV 256
 #define MAXG 8
 #define MAXP 256
+/** Largest number of stimuli. */
+#define MAXE 4096
+
+/** A stimulus: one value set into a component's input before the transfers of a step. */
+typedef struct Event {
+    long step;             /**< step index k */
+    int comp;              /**< the component (step order) */
+    fmi2ValueReference vr; /**< the input's value reference */
+    double value;          /**< the value (the input's unit) */
+} Event;
 
 /** One source group of a component's inputs: one fmi2GetReal of `n` outputs of component `src`. */
 typedef struct Group {
@@ -185,13 +198,14 @@ int main(int argc, char **argv)
 {
     Comp *comp = (Comp *)calloc(MAXC, sizeof *comp);                   /* the components */
     int(*flush)[5] = (int(*)[5])calloc(MAXC * MAXV, sizeof *flush); /* the plan's flush entries */
-    int nflush;
+    Event *ev = (Event *)calloc(MAXE, sizeof *ev);                   /* the plan's stimuli */
+    int nflush, nev;
     const fmi2CallbackFunctions cb = {logger, alloc, free, NULL, NULL};
     FILE *f;
     int nc, alg, clk, ncols, i, j, rep, nrep = argc > 3 ? atoi(argv[3]) : 1;
     long nsteps, k;
     double t0, h, best = HUGE_VAL, setup_best = HUGE_VAL, *data;
-    if (!comp || !flush) return 2;
+    if (!comp || !flush || !ev) return 2;
     if (argc < 3) {
         fprintf(stderr, "usage: closed_loop_harness PLAN OUT [REPEAT]\n");
         return 2;
@@ -276,6 +290,17 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+    nev = (int)rd_count(f, MAXE);
+    for (j = 0; j < nev; j++) {
+        rd(f, "%ld", &ev[j].step);
+        rd(f, "%d", &ev[j].comp);
+        rd(f, "%u", &ev[j].vr);
+        rd(f, "%lf", &ev[j].value);
+        if (ev[j].comp < 0 || ev[j].comp >= nc || (j && ev[j].step < ev[j - 1].step)) {
+            fprintf(stderr, "closed_loop_harness: stimulus %d out of range or order\n", j);
+            return 2;
+        }
+    }
     fclose(f);
     data = (double *)calloc((size_t)(nsteps + 1) * (size_t)(ncols ? ncols : 1), sizeof(double));
     if (!data) return 2;
@@ -287,7 +312,8 @@ int main(int argc, char **argv)
     }
     for (rep = 0; rep < nrep; rep++) {
         const long long t0_ns = llround(t0 * 1e9), h_ns = llround(h * 1e9);
-        double w0 = now(), w1, w2;
+        double w0 = now(), w1, w2, acc = t0; /* acc: the accumulated clock t += h */
+        int e = 0;                            /* next stimulus */
         for (i = 0; i < nc; i++) { /* instantiate, parameters, initialisation mode */
             Comp *c = &comp[i];
             c->c = c->inst(c->name, fmi2CoSimulation, c->guid, c->uri, &cb, fmi2False, fmi2False);
@@ -314,11 +340,18 @@ int main(int argc, char **argv)
         record(comp, nc, data, t0);
         for (k = 0; k < nsteps; k++) {
             double t, hk = h;
-            if (clk) { /* libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k */
+            if (clk == 1) { /* libcosim: t_k = (t0 + k h) in integer ns, the step t_{k+1} - t_k */
                 t = (double)(t0_ns + k * h_ns) / 1e9;
                 hk = (double)(t0_ns + (k + 1) * h_ns) / 1e9 - t;
+            } else if (clk == 2) { /* Ecos, FMUComplianceChecker: t_{k+1} = t_k + h */
+                t = acc;
+                acc += h;
             } else {
                 t = t0 + (double)k * h;
+            }
+            for (; e < nev && ev[e].step == k; e++) { /* stimuli of step k */
+                Comp *c = &comp[ev[e].comp];
+                if (c->set(c->c, &ev[e].vr, 1, &ev[e].value) > fmi2Warning) fail(c, "fmi2SetReal (stimulus)", t);
             }
             if (alg == 1) { /* Jacobi: all inputs from the outputs at t, then all step */
                 for (i = 0; i < nc; i++) transfer(comp, i, k, t);
@@ -362,6 +395,7 @@ int main(int argc, char **argv)
     }
     free(data);
     free(flush);
+    free(ev);
     free(comp);
     printf("loop_s %.9f\nsetup_s %.9f\n", best, setup_best);
     return 0;
