@@ -4,8 +4,9 @@
   where outputs are computed on demand, fmi2GetReal of them); the ctypes call overhead, measured
   on fmi2GetRealStatus, is printed and subtracted; best of 3;
 - the wall time and real-time factor of a 10 s open-loop plant run through fmpy;
-- the closed-loop PTP run under the fmpy master against the C harness tests/c/closed_loop_harness.c
-  (same FMUs, same calls), interleaved: wall times, real-time factor, ratio, and callgrind counts.
+- the closed-loop PTP run under the fmpy master (its compiled loop) against the C harness
+  tests/c/closed_loop_harness.c (same FMUs, same calls), interleaved with the master's Python loop
+  for reference: wall times, real-time factor, ratios, and callgrind counts.
 """
 
 from __future__ import annotations
@@ -182,11 +183,13 @@ CLOSED_LOOP_OUTPUTS = ("ElasticJointRobot.p_tip", "MotionController.u")
 
 
 def closed_loop_vs_harness(stop: float = 10.0, repeat: int = 5) -> dict[str, float] | None:
-    """The fmpy master against tests/c/closed_loop_harness.c on the same FMUs and plan, runs
-    interleaved (harness, master, harness, …) so that both see the same machine load; best of
-    ``repeat`` each. Keys: ``master_loop_s``, ``master_setup_s``, ``harness_loop_s``,
-    ``harness_setup_s`` (s), ``ratio`` (master stepping / harness stepping), ``identical`` (the
-    harness's recorded outputs equal the master's bit for bit). None without gcc."""
+    """The fmpy master (compiled loop, and Python loop for reference) against
+    tests/c/closed_loop_harness.c on the same FMUs and plan, runs interleaved (harness, master,
+    master's Python loop, harness, …) so that all see the same machine load; best of ``repeat``
+    each. Keys: ``master_loop_s``, ``master_setup_s`` (compiled loop), ``python_loop_s``,
+    ``python_setup_s``, ``harness_loop_s``, ``harness_setup_s`` (s), ``ratio`` (master stepping /
+    harness stepping), ``python_ratio``, ``identical`` (the harness's recorded outputs equal both
+    loops' bit for bit). None without gcc."""
     import shutil
     import subprocess
     import tempfile
@@ -205,23 +208,29 @@ def closed_loop_vs_harness(stop: float = 10.0, repeat: int = 5) -> dict[str, flo
             r = subprocess.run([str(exe), str(Path(d) / "plan.txt"), str(Path(d) / "out.bin")], check=True,
                                capture_output=True, text=True)
             h = dict((k, float(v)) for k, v in (line.split() for line in r.stdout.splitlines()))
-            m = default_system()
-            res = m.run(stop, {}, list(CLOSED_LOOP_OUTPUTS))
             c = np.fromfile(Path(d) / "out.bin").reshape(-1, len(columns))
-            identical &= all(np.array_equal(res[n], c[:, j]) for j, n in enumerate(columns))
-            for key, v in (("harness_loop_s", h["loop_s"]), ("harness_setup_s", h["setup_s"]),
-                           ("master_loop_s", m.timing["loop_s"]), ("master_setup_s", m.timing["setup_s"])):
+            times = [("harness_loop_s", h["loop_s"]), ("harness_setup_s", h["setup_s"])]
+            for loop, key in (("compiled", "master"), ("python", "python")):
+                m = default_system(loop=loop)
+                res = m.run(stop, {}, list(CLOSED_LOOP_OUTPUTS))
+                if m.timing["loop"] != loop:
+                    raise RuntimeError(f"the master ran its {m.timing['loop']} loop, not the {loop} one")
+                identical &= all(np.array_equal(res[n], c[:, j]) for j, n in enumerate(columns))
+                times += [(f"{key}_loop_s", m.timing["loop_s"]), (f"{key}_setup_s", m.timing["setup_s"])]
+            for key, v in times:
                 best[key] = min(best.get(key, v), v)
     best["ratio"] = best["master_loop_s"] / best["harness_loop_s"]
+    best["python_ratio"] = best["python_loop_s"] / best["harness_loop_s"]
     best["identical"] = identical
     return best
 
 
 def closed_loop_instructions() -> dict[str, float] | None:
-    """Machine instructions per closed-loop step (callgrind, deterministic): the fmpy master
-    (python -m ejcosim.bench --master-run) and the C harness on the same plan, each as the
-    difference of a 0.5 s and a 0.25 s PTP run over 1000 steps (start-up cancels). Keys
-    ``master``, ``harness``, ``ratio``. None without gcc or valgrind."""
+    """Machine instructions per closed-loop step (callgrind, deterministic): the fmpy master's
+    compiled and Python loops (python -m ejcosim.bench --master-run STOP LOOP) and the C harness
+    on the same plan, each as the difference of a 0.5 s and a 0.25 s PTP run over 1000 steps
+    (start-up cancels). Keys ``master`` (compiled loop), ``python``, ``harness``, ``ratio``
+    (master / harness), ``python_ratio``. None without gcc or valgrind."""
     import os
     import re
     import shutil
@@ -241,19 +250,22 @@ def closed_loop_instructions() -> dict[str, float] | None:
         total = re.search(r"^summary: (\d+)", out.read_text(), re.M)
         return int(total.group(1)) if total else 0
 
+    default_system(loop="compiled").run(0.01)  # the compiled loop built before it is counted
     with tempfile.TemporaryDirectory() as d:
         exe = build_c_program(Path(d), "closed_loop_harness", [HARNESS])
         res = {}
-        for who in ("harness", "master"):
+        for who in ("harness", "master", "python"):
             n = []
             for stop in (0.25, 0.5):
                 plan = Path(d) / f"plan{stop}.txt"
                 default_system().write_plan(plan, Path(d) / "fmus", stop, {}, list(CLOSED_LOOP_OUTPUTS))
                 cmd = ([str(exe), str(plan), str(Path(d) / "out.bin")] if who == "harness" else
-                       [_sys.executable, "-m", "ejcosim.bench", "--master-run", str(stop)])
+                       [_sys.executable, "-m", "ejcosim.bench", "--master-run", str(stop),
+                        "compiled" if who == "master" else "python"])
                 n.append(count(cmd, Path(d) / f"cg.{who}.{stop}"))
             res[who] = (n[1] - n[0]) / 1000
     res["ratio"] = res["master"] / res["harness"]
+    res["python_ratio"] = res["python"] / res["harness"]
     return res
 
 
@@ -278,12 +290,12 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 
 def main() -> int:
-    """Run the benchmarks and print their figures (``--master-run STOP``: only one closed-loop
-    run of STOP s under the fmpy master, for :func:`closed_loop_instructions`)."""
-    if len(sys.argv) == 3 and sys.argv[1] == "--master-run":
+    """Run the benchmarks and print their figures (``--master-run STOP LOOP``: only one
+    closed-loop run of STOP s under the fmpy master's LOOP, for :func:`closed_loop_instructions`)."""
+    if len(sys.argv) == 4 and sys.argv[1] == "--master-run":
         from .master import default_system
 
-        default_system().run(float(sys.argv[2]), {}, list(CLOSED_LOOP_OUTPUTS))
+        default_system(loop=sys.argv[3]).run(float(sys.argv[2]), {}, list(CLOSED_LOOP_OUTPUTS))
         return 0
     plant = paths.fmu_path(EJR)
     c = plant_step_cost(plant)
@@ -317,15 +329,19 @@ def main() -> int:
     if cl is not None:
         wall = cl["master_loop_s"] + cl["master_setup_s"]
         print(f"closed loop (10 s PTP, Gauss-Seidel), best of 5, interleaved in one run: fmpy master "
-              f"stepping {cl['master_loop_s']:.3f} s + set-up {cl['master_setup_s']:.3f} s = {wall:.3f} s: "
-              f"real-time factor {10 / wall:.1f}x ({10 / cl['master_loop_s']:.1f}x stepping only; target "
-              f">= 25x); C harness (tests/c/closed_loop_harness.c, same FMUs and calls) stepping "
-              f"{cl['harness_loop_s']:.3f} s ({10 / cl['harness_loop_s']:.1f}x); master / harness "
-              f"{cl['ratio']:.2f} (target <= 1.25); results bit-identical: {cl['identical']}")
+              f"(compiled loop) stepping {cl['master_loop_s']:.3f} s + set-up {cl['master_setup_s']:.3f} s "
+              f"= {wall:.3f} s: real-time factor {10 / wall:.1f}x ({10 / cl['master_loop_s']:.1f}x stepping "
+              f"only; target >= 25x); C harness (tests/c/closed_loop_harness.c, same FMUs and calls) "
+              f"stepping {cl['harness_loop_s']:.3f} s ({10 / cl['harness_loop_s']:.1f}x); master / harness "
+              f"{cl['ratio']:.2f} (target <= 1.25); for reference the master's Python loop stepping "
+              f"{cl['python_loop_s']:.3f} s ({10 / cl['python_loop_s']:.1f}x, / harness "
+              f"{cl['python_ratio']:.2f}); results bit-identical: {cl['identical']}")
     ins = closed_loop_instructions()
     if ins is not None:
-        print(f"closed loop, instructions per step (callgrind, PTP): fmpy master {ins['master']:,.0f}, "
-              f"C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f}")
+        print(f"closed loop, instructions per step (callgrind, PTP): fmpy master (compiled loop) "
+              f"{ins['master']:,.0f}, C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f} "
+              f"(target <= 1.25); the master's Python loop {ins['python']:,.0f} "
+              f"({ins['python_ratio']:.2f})")
     from .identification.cli import bench as identification_bench
 
     identification_bench()
