@@ -80,7 +80,8 @@ def communication_points(clock: str, t0: float, h: float, n_steps: int) -> tuple
     t_{k+1} − t_k; ``"accumulated"`` t_{k+1} = t_k + h, step h."""
     if clock == "ns":
         t0_ns, h_ns = round(t0 * 1e9), round(h * 1e9)
-        t = np.array([(t0_ns + k * h_ns) / 1e9 for k in range(n_steps + 1)])
+        # exact int64 nanoseconds, one rounding in the division (as Python's int / 1e9)
+        t = (t0_ns + np.arange(n_steps + 1, dtype=np.int64) * h_ns) / 1e9
         return t, np.diff(t)
     if clock == "accumulated":
         t = np.empty(n_steps + 1)
