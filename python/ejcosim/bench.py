@@ -228,8 +228,9 @@ def closed_loop_vs_harness(stop: float = 10.0, repeat: int = 5) -> dict[str, flo
 def closed_loop_instructions() -> dict[str, float] | None:
     """Machine instructions per closed-loop step (callgrind, deterministic): the fmpy master's
     compiled and Python loops (python -m ejcosim.bench --master-run STOP LOOP) and the C harness
-    on the same plan, each as the difference of a 0.5 s and a 0.25 s PTP run over 1000 steps
-    (start-up cancels). Keys ``master`` (compiled loop), ``python``, ``harness``, ``ratio``
+    on the same plan, each as the difference of a 2.5 s and a 0.5 s PTP run over 8000 steps
+    (start-up cancels; the Python process's start-up varies by a few million instructions between
+    runs, under 1k per step over this difference). Keys ``master`` (compiled loop), ``python``, ``harness``, ``ratio``
     (master / harness), ``python_ratio``. None without gcc or valgrind."""
     import os
     import re
@@ -256,14 +257,14 @@ def closed_loop_instructions() -> dict[str, float] | None:
         res = {}
         for who in ("harness", "master", "python"):
             n = []
-            for stop in (0.25, 0.5):
+            for stop in (0.5, 2.5):
                 plan = Path(d) / f"plan{stop}.txt"
                 default_system().write_plan(plan, Path(d) / "fmus", stop, {}, list(CLOSED_LOOP_OUTPUTS))
                 cmd = ([str(exe), str(plan), str(Path(d) / "out.bin")] if who == "harness" else
                        [_sys.executable, "-m", "ejcosim.bench", "--master-run", str(stop),
                         "compiled" if who == "master" else "python"])
                 n.append(count(cmd, Path(d) / f"cg.{who}.{stop}"))
-            res[who] = (n[1] - n[0]) / 1000
+            res[who] = (n[1] - n[0]) / 8000
     res["ratio"] = res["master"] / res["harness"]
     res["python_ratio"] = res["python"] / res["harness"]
     return res
