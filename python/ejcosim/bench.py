@@ -230,8 +230,8 @@ def closed_loop_instructions() -> dict[str, float] | None:
     compiled and Python loops (python -m ejcosim.bench --master-run STOP LOOP) and the C harness
     on the same plan, each as the difference of a 2.5 s and a 0.5 s PTP run over 8000 steps
     (start-up cancels; the Python process's start-up varies by a few million instructions between
-    runs, under 1k per step over this difference). Keys ``master`` (compiled loop), ``python``, ``harness``, ``ratio``
-    (master / harness), ``python_ratio``. None without gcc or valgrind."""
+    runs, under 1k per step over this difference). Keys ``master`` (compiled loop), ``python``,
+    ``harness``, ``ratio`` (master / harness), ``python_ratio``. None without gcc or valgrind."""
     import os
     import re
     import shutil
