@@ -82,12 +82,12 @@ static const char *phase_name(FMUPhase p)
 
 /* ---------------------------------------------------------------- variable access */
 
-/** Address of element k of var in the model memory. */
-static void *addr(const FMUInstance *inst, const FMUVariable *var, int k)
-{
-    size_t size = var->type == FMU_Real ? sizeof(double) : sizeof(int);
-    return (char *)inst->model + var->offset + (size_t)k * size;
-}
+/** Marks the error paths, so that the compiler keeps them out of the hot loops of get/set. */
+#if defined(__GNUC__)
+#define FMU_COLD __attribute__((noinline, cold))
+#else
+#define FMU_COLD
+#endif
 
 /**
  * Brings the outputs up to date before a get. In initialization mode the initial unknowns are
@@ -105,120 +105,214 @@ static fmi2Status refresh(FMUInstance *inst)
     return s;
 }
 
-/** The table row holding vr (O(1) through the instance's index) and the element within it. */
+/** The slot of vr if vr is a value reference of type `type` of this model, else NULL (O(1)). */
+static inline const FMUSlot *slot_of(const FMUInstance *inst, unsigned vr, FMUType type)
+{
+    const FMUSlot *sl;
+    if (vr >= inst->info->nvr) return NULL;
+    sl = &inst->slot[vr];
+    return sl->type == (unsigned char)type ? sl : NULL;
+}
+
+/** The table row holding vr (O(1) through the instance's index) and the element within it; NULL if none. */
 static const FMUVariable *find(const FMUInstance *inst, unsigned vr, int *k)
 {
     const FMUVariable *var;
     *k = 0;
     if (vr >= inst->info->nvr) return NULL;
-    var = &inst->info->vars[inst->vr_row[vr]];
+    var = &inst->info->vars[inst->slot[vr].row];
     *k = (int)(vr - var->vr);
     return var;
 }
 
-/** Looks up vr of the expected type or fails with a message naming the function. */
-static const FMUVariable *lookup(FMUInstance *inst, const char *func, fmi2ValueReference vr, FMUType type, int *k)
+/** The message for a value reference that slot_of refused (unknown, or of another type); fmi2Error. */
+static FMU_COLD fmi2Status bad_reference(FMUInstance *inst, const char *func, fmi2ValueReference vr, FMUType type)
 {
     static const char *const tname[] = {"Real", "Integer", "Boolean"};
-    const FMUVariable *var = find(inst, vr, k);
-    if (!var) {
-        fmu_error(inst, "%s: unknown value reference %u", func, vr);
-        return NULL;
-    }
-    if (var->type != type) {
-        fmu_error(inst, "%s: value reference %u (%s) is of type %s, not %s", func, vr, var->name,
-                  tname[var->type], tname[type]);
-        return NULL;
-    }
-    return var;
+    int k;
+    const FMUVariable *var = find(inst, vr, &k);
+    if (!var) return fmu_error(inst, "%s: unknown value reference %u", func, vr);
+    return fmu_error(inst, "%s: value reference %u (%s) is of type %s, not %s", func, vr, var->name, tname[var->type],
+                     tname[type]);
 }
 
-/** May var be set in the current state? (FMI 2.0 CS rules for fmi2SetXXX) */
-static int settable(const FMUInstance *inst, const FMUVariable *var)
+/** The message for a Real about to be returned that is not finite (issue 11: no call returns a
+ *  non-finite Real with fmi2OK/fmi2Warning); fmi2Error. */
+static FMU_COLD fmi2Status nonfinite_value(FMUInstance *inst, const char *func, fmi2ValueReference vr, double x)
 {
-    if (var->causality == FMU_CAUS_input) return 1;
-    if (var->causality != FMU_CAUS_parameter || var->variability == FMU_VAR_constant) return 0;
-    if (inst->phase == FMU_STEP_COMPLETE) return var->variability == FMU_VAR_tunable;
-    return 1;
+    int k;
+    char nm[96];
+    const FMUVariable *var = find(inst, vr, &k);
+    return fmu_error(inst, "%s: %s = %g at t = %.17g s is not finite (the model's state is broken)", func,
+                     fmu_full_name(var, k, nm, sizeof nm), x, inst->time);
 }
 
-/**
- * The guarantee that no call returns a non-finite Real with fmi2OK/fmi2Warning (issue 11): s, or
- * fmi2Error naming the first of the nvr values about to be returned that is not finite.
- */
-static fmi2Status nonfinite_value(FMUInstance *inst, const char *func, const fmi2ValueReference vr[], size_t nvr,
-                                  const double *value, fmi2Status s)
+/** The message for a variable that may not be set in the current state; fmi2Error. */
+static FMU_COLD fmi2Status not_settable(FMUInstance *inst, const char *func, fmi2ValueReference vr)
+{
+    int k;
+    char nm[96];
+    const FMUVariable *var = find(inst, vr, &k);
+    return fmu_error(inst, "%s: %s cannot be set in state %s (causality/variability)", func,
+                     fmu_full_name(var, k, nm, sizeof nm), phase_name(inst->phase));
+}
+
+/** The message for a value outside its row's range or not finite (fmu_check_value); fmi2Error. */
+static FMU_COLD fmi2Status bad_value(FMUInstance *inst, fmi2ValueReference vr, double x)
+{
+    int k;
+    const FMUVariable *var = find(inst, vr, &k);
+    (void)fmu_check_value(inst, var, k, x); /* refuses x (the caller's test failed): writes the message */
+    return fmi2Error;
+}
+
+/** Refreshes the outputs if any of the nvr value references is a computed output (the outputs are dirty). */
+static FMU_COLD fmi2Status refresh_for(FMUInstance *inst, const fmi2ValueReference vr[], size_t nvr)
 {
     size_t i;
     for (i = 0; i < nvr; i++)
-        if (!isfinite(value[i])) {
-            int k;
-            char nm[96];
-            const FMUVariable *var = find(inst, vr[i], &k);
-            return fmu_error(inst, "%s: %s = %g at t = %.17g s is not finite (the model's state is broken)", func,
-                             fmu_full_name(var, k, nm, sizeof nm), value[i], inst->time);
-        }
-    return s;
+        if (vr[i] < inst->info->nvr && (inst->slot[vr[i]].flags & FMU_SLOT_COMPUTED)) return refresh(inst);
+    return fmi2OK;
 }
 
-/** Shared body of fmi2GetReal/Integer/Boolean. */
+/** Shared body of fmi2GetReal/Integer/Boolean: O(1) per value (the slot), errors out of line. */
 static inline fmi2Status get_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
-                             size_t nvr, void *value)
+                                    size_t nvr, void *value)
 {
     size_t i;
     fmi2Status s = fmi2OK;
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
-    for (i = 0; inst->dirty && i < nvr; i++) { /* outputs requested: bring them up to date first */
-        int k;
-        const FMUVariable *var = find(inst, vr[i], &k);
-        if (var && (var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter)) {
-            s = refresh(inst);
-            if (s >= fmi2Error) return s;
-            break;
-        }
+    if (inst->dirty) { /* outputs requested: bring them up to date first */
+        s = refresh_for(inst, vr, nvr);
+        if (s >= fmi2Error) return s;
     }
     for (i = 0; i < nvr; i++) {
-        int k;
-        const FMUVariable *var = lookup(inst, func, vr[i], type, &k);
-        if (!var) return fmi2Error;
-        if (type == FMU_Real) ((double *)value)[i] = *(const double *)addr(inst, var, k);
-        else ((int *)value)[i] = *(const int *)addr(inst, var, k);
+        const FMUSlot *sl = slot_of(inst, vr[i], type);
+        const char *p;
+        if (!sl) return bad_reference(inst, func, vr[i], type);
+        p = (const char *)inst->model + sl->offset;
+        if (type == FMU_Real) {
+            const double x = *(const double *)p;
+            if (!isfinite(x)) return nonfinite_value(inst, func, vr[i], x);
+            ((double *)value)[i] = x;
+        } else {
+            ((int *)value)[i] = *(const int *)p;
+        }
     }
-    if (type == FMU_Real) return nonfinite_value(inst, func, vr, nvr, (const double *)value, s);
     return s;
 }
 
 /** Shared body of fmi2SetReal/Integer/Boolean; all values are checked before any is stored. */
 static inline fmi2Status set_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
-                             size_t nvr, const void *value)
+                                    size_t nvr, const void *value)
 {
     size_t i;
-    char nm[96];
+    /* what a variable needs to be settable in this state (the FMI 2.0 CS rules, FMUSlot.flags) */
+    const unsigned need = inst->phase == FMU_STEP_COMPLETE ? FMU_SLOT_SET_STEP : FMU_SLOT_SET_INIT;
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
     for (i = 0; i < nvr; i++) {
-        int k;
-        const FMUVariable *var = lookup(inst, func, vr[i], type, &k);
+        const FMUSlot *sl = slot_of(inst, vr[i], type);
+        const FMUVariable *var;
         double x;
-        if (!var) return fmi2Error;
-        if (!settable(inst, var))
-            return fmu_error(inst, "%s: %s cannot be set in state %s (causality/variability)", func,
-                             fmu_full_name(var, k, nm, sizeof nm), phase_name(inst->phase));
+        if (!sl) return bad_reference(inst, func, vr[i], type);
+        if (!(sl->flags & need)) return not_settable(inst, func, vr[i]);
+        var = &inst->info->vars[sl->row];
         x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
         if (type == FMU_Boolean) x = x != 0.0;
-        /* inline fast path; the out-of-line check writes the message */
-        if (!(x >= var->min && x <= var->max && isfinite(x)) && fmu_check_value(inst, var, k, x) != fmi2OK)
-            return fmi2Error;
+        if (!(x >= var->min && x <= var->max && isfinite(x))) return bad_value(inst, vr[i], x);
     }
     for (i = 0; i < nvr; i++) {
-        int k;
-        const FMUVariable *var = find(inst, vr[i], &k);
-        if (type == FMU_Real) *(double *)addr(inst, var, k) = ((const double *)value)[i];
-        else if (type == FMU_Boolean) *(int *)addr(inst, var, k) = ((const int *)value)[i] != 0;
-        else *(int *)addr(inst, var, k) = ((const int *)value)[i];
+        char *p = (char *)inst->model + inst->slot[vr[i]].offset;
+        if (type == FMU_Real) *(double *)p = ((const double *)value)[i];
+        else if (type == FMU_Boolean) *(int *)p = ((const int *)value)[i] != 0;
+        else *(int *)p = ((const int *)value)[i];
     }
     if (nvr > 0) inst->dirty = 1;
     return fmi2OK;
 }
+
+/*
+ * Fast paths of fmi2Get/SetXXX: a leaf function without calls for the common case (logging of
+ * calls off, a legal state, known value references of the right type, no output to refresh,
+ * finite values to return / legal values to set). It returns 1 when the call is done, with
+ * exactly the effect the general path (get_values / set_values after FMU_BEGIN) would have had
+ * with fmi2OK, and 0 otherwise, before storing anything: the general path then does the call
+ * from the start, with its messages. The instance's fields are read into locals once, so that
+ * the stores into value[] (which might alias them, as far as the compiler knows) do not force
+ * reloads.
+ */
+
+/** Fast path of a get (see above); 1: done with fmi2OK. */
+static inline int get_fast(fmi2Component c, FMUType type, const fmi2ValueReference vr[], size_t nvr, void *value)
+{
+    const FMUInstance *inst = (const FMUInstance *)c;
+    const FMUSlot *slot;
+    const char *model;
+    unsigned n, computed_stale;
+    size_t i;
+    if (!inst || !vr || !value || (inst->log_mask & (1u << FMU_LOG_CALLS)) || !(inst->phase & (MASK_Get))) return 0;
+    slot = inst->slot;
+    model = (const char *)inst->model;
+    n = inst->info->nvr;
+    computed_stale = inst->dirty ? FMU_SLOT_COMPUTED : 0u; /* an output while dirty: refresh first (general path) */
+    for (i = 0; i < nvr; i++) {
+        const unsigned r = vr[i];
+        const FMUSlot *sl;
+        if (r >= n) return 0;
+        sl = &slot[r];
+        if (sl->type != (unsigned char)type || (sl->flags & computed_stale)) return 0;
+        if (type == FMU_Real) {
+            const double x = *(const double *)(model + sl->offset);
+            if (!isfinite(x)) return 0;
+            ((double *)value)[i] = x;
+        } else {
+            ((int *)value)[i] = *(const int *)(model + sl->offset);
+        }
+    }
+    return 1;
+}
+
+/** Fast path of a set (see above): every value checked, then all stored; 1: done with fmi2OK. */
+static inline int set_fast(fmi2Component c, FMUType type, const fmi2ValueReference vr[], size_t nvr, const void *value)
+{
+    FMUInstance *inst = (FMUInstance *)c;
+    const FMUSlot *slot;
+    char *model;
+    unsigned n, need;
+    size_t i;
+    if (!inst || !vr || !value || (inst->log_mask & (1u << FMU_LOG_CALLS)) || !(inst->phase & (MASK_Set))) return 0;
+    slot = inst->slot;
+    model = (char *)inst->model;
+    n = inst->info->nvr;
+    need = inst->phase == FMU_STEP_COMPLETE ? FMU_SLOT_SET_STEP : FMU_SLOT_SET_INIT;
+    for (i = 0; i < nvr; i++) {
+        const unsigned r = vr[i];
+        const FMUSlot *sl;
+        double x;
+        if (r >= n) return 0;
+        sl = &slot[r];
+        if (sl->type != (unsigned char)type || !(sl->flags & need)) return 0;
+        x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
+        if (type == FMU_Boolean) x = x != 0.0;
+        if (!(x >= sl->min && x <= sl->max && isfinite(x))) return 0;
+    }
+    for (i = 0; i < nvr; i++) {
+        char *p = model + slot[vr[i]].offset;
+        if (type == FMU_Real) *(double *)p = ((const double *)value)[i];
+        else if (type == FMU_Boolean) *(int *)p = ((const int *)value)[i] != 0;
+        else *(int *)p = ((const int *)value)[i];
+    }
+    if (nvr > 0) inst->dirty = 1;
+    return 1;
+}
+
+/* The general paths of the fmi2Get/SetXXX functions (defined with them below). */
+static fmi2Status get_general_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]);
+static fmi2Status get_general_integer(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]);
+static fmi2Status get_general_boolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]);
+static fmi2Status set_general_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]);
+static fmi2Status set_general_integer(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]);
+static fmi2Status set_general_boolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]);
 
 /* ---------------------------------------------------------------- common functions */
 
@@ -298,21 +392,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->info = &MODEL_INFO;
     inst->name = (char *)functions->allocateMemory(strlen(instanceName) + 1, 1);
     inst->model = functions->allocateMemory(1, MODEL_INFO.model_size);
-    inst->vr_row = (unsigned short *)functions->allocateMemory(MODEL_INFO.nvr ? MODEL_INFO.nvr : 1, sizeof *inst->vr_row);
-    if (!inst->name || !inst->model || !inst->vr_row) {
-        fmu_error(&tmp, "fmi2Instantiate: out of memory");
+    inst->slot = (FMUSlot *)functions->allocateMemory(MODEL_INFO.nvr ? MODEL_INFO.nvr : 1, sizeof *inst->slot);
+    inst->spans = (FMUSpan *)functions->allocateMemory(MODEL_INFO.nvars ? MODEL_INFO.nvars : 1, sizeof *inst->spans);
+    if (!inst->name || !inst->model || !inst->slot || !inst->spans ||
+        fmu_build_index(&MODEL_INFO, inst->slot, inst->spans, &inst->nspans) != 0) {
+        fmu_error(&tmp, inst->name && inst->model && inst->slot && inst->spans
+                            ? "fmi2Instantiate: the variable table is too large for the value-reference index"
+                            : "fmi2Instantiate: out of memory");
         if (inst->name) functions->freeMemory(inst->name);
         if (inst->model) functions->freeMemory(inst->model);
-        if (inst->vr_row) functions->freeMemory(inst->vr_row);
+        if (inst->slot) functions->freeMemory(inst->slot);
+        if (inst->spans) functions->freeMemory(inst->spans);
         functions->freeMemory(inst);
         return NULL;
-    }
-    {
-        size_t r;
-        unsigned j;
-        for (r = 0; r < MODEL_INFO.nvars; r++)
-            for (j = 0; j < (MODEL_INFO.vars[r].count ? (unsigned)MODEL_INFO.vars[r].count : 1u); j++)
-                inst->vr_row[MODEL_INFO.vars[r].vr + j] = (unsigned short)r;
     }
     strcpy(inst->name, instanceName);
     reset_instance(inst);
@@ -328,7 +420,8 @@ void fmi2FreeInstance(fmi2Component c)
     fmu_log(inst, FMU_LOG_CALLS, "fmi2FreeInstance");
     f = inst->cb.freeMemory;
     f(inst->model);
-    f(inst->vr_row);
+    f(inst->slot);
+    f(inst->spans);
     f(inst->name);
     f(inst);
 }
@@ -383,17 +476,38 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
+    if (get_fast(c, FMU_Real, vr, nvr, value)) return fmi2OK;
+    return get_general_real(c, vr, nvr, value);
+}
+
+/** The general path of fmi2GetReal (get_fast declined): call checks, refresh, messages. */
+static FMU_COLD fmi2Status get_general_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
     FMU_BEGIN(fmi2GetReal, MASK_Get);
     return settle(inst, get_values(inst, "fmi2GetReal", FMU_Real, vr, nvr, value));
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
+    if (get_fast(c, FMU_Integer, vr, nvr, value)) return fmi2OK;
+    return get_general_integer(c, vr, nvr, value);
+}
+
+/** The general path of fmi2GetInteger (get_fast declined): call checks, refresh, messages. */
+static FMU_COLD fmi2Status get_general_integer(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
     FMU_BEGIN(fmi2GetInteger, MASK_Get);
     return settle(inst, get_values(inst, "fmi2GetInteger", FMU_Integer, vr, nvr, value));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    if (get_fast(c, FMU_Boolean, vr, nvr, value)) return fmi2OK;
+    return get_general_boolean(c, vr, nvr, value);
+}
+
+/** The general path of fmi2GetBoolean (get_fast declined): call checks, refresh, messages. */
+static FMU_COLD fmi2Status get_general_boolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
     FMU_BEGIN(fmi2GetBoolean, MASK_Get);
     return settle(inst, get_values(inst, "fmi2GetBoolean", FMU_Boolean, vr, nvr, value));
@@ -410,17 +524,38 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
+    if (set_fast(c, FMU_Real, vr, nvr, value)) return fmi2OK;
+    return set_general_real(c, vr, nvr, value);
+}
+
+/** The general path of fmi2SetReal (set_fast declined): call checks, messages. */
+static FMU_COLD fmi2Status set_general_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
     FMU_BEGIN(fmi2SetReal, MASK_Set);
     return settle(inst, set_values(inst, "fmi2SetReal", FMU_Real, vr, nvr, value));
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
+    if (set_fast(c, FMU_Integer, vr, nvr, value)) return fmi2OK;
+    return set_general_integer(c, vr, nvr, value);
+}
+
+/** The general path of fmi2SetInteger (set_fast declined): call checks, messages. */
+static FMU_COLD fmi2Status set_general_integer(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
     FMU_BEGIN(fmi2SetInteger, MASK_Set);
     return settle(inst, set_values(inst, "fmi2SetInteger", FMU_Integer, vr, nvr, value));
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    if (set_fast(c, FMU_Boolean, vr, nvr, value)) return fmi2OK;
+    return set_general_boolean(c, vr, nvr, value);
+}
+
+/** The general path of fmi2SetBoolean (set_fast declined): call checks, messages. */
+static FMU_COLD fmi2Status set_general_boolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
     FMU_BEGIN(fmi2SetBoolean, MASK_Set);
     return settle(inst, set_values(inst, "fmi2SetBoolean", FMU_Boolean, vr, nvr, value));

@@ -6,6 +6,7 @@
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -128,10 +129,70 @@ fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const 
     return fmi2OK;
 }
 
+int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t *nspans)
+{
+    size_t r, n = 0;
+    for (r = 0; r < info->nvars; r++) {
+        const FMUVariable *var = &info->vars[r];
+        const size_t size = var->type == FMU_Real ? sizeof(double) : sizeof(int);
+        unsigned j, count = var->count ? (unsigned)var->count : 1u, flags = 0;
+        if (r > 0xFFFFu || var->offset + count * size > 0xFFFFFFFFu || var->vr + count > info->nvr) return -1;
+        if (var->causality == FMU_CAUS_output || var->causality == FMU_CAUS_calculatedParameter)
+            flags |= FMU_SLOT_COMPUTED;
+        if (var->causality == FMU_CAUS_input) flags |= FMU_SLOT_SET_INIT | FMU_SLOT_SET_STEP;
+        if (var->causality == FMU_CAUS_parameter && var->variability != FMU_VAR_constant) {
+            flags |= FMU_SLOT_SET_INIT; /* fmi2SetXXX rules of FMI 2.0 CS */
+            if (var->variability == FMU_VAR_tunable) flags |= FMU_SLOT_SET_STEP;
+        }
+        for (j = 0; j < count; j++) {
+            FMUSlot *sl = &slot[var->vr + j];
+            sl->min = var->min;
+            sl->max = var->max;
+            sl->offset = (unsigned)(var->offset + j * size);
+            sl->row = (unsigned short)r;
+            sl->type = (unsigned char)var->type;
+            sl->flags = (unsigned char)flags;
+        }
+        if (var->type != FMU_Real || !computed(var)) continue;
+        if (n > 0 && spans[n - 1].offset + spans[n - 1].count * sizeof(double) == var->offset)
+            spans[n - 1].count += count; /* adjacent to the previous run: one pass over both */
+        else {
+            spans[n].offset = var->offset;
+            spans[n].count = count;
+            n++;
+        }
+    }
+    *nspans = n;
+    return 0;
+}
+
+/**
+ * 1 if all n doubles at x are finite. A double is not finite iff its 11 exponent bits are all
+ * ones; adding 1 at the exponent's lowest bit to the masked exponent carries into the sign bit
+ * exactly then. The OR over all elements is plain integer arithmetic, which the compiler
+ * vectorises (no floating-point reduction whose order would have to be kept).
+ */
+static int all_finite(const unsigned char *x, size_t n)
+{
+    const uint64_t exponent = 0x7FF0000000000000u, unit = 0x0010000000000000u;
+    uint64_t acc = 0;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        uint64_t b;
+        memcpy(&b, x + i * sizeof b, sizeof b);
+        acc |= (b & exponent) + unit;
+    }
+    return !(acc >> 63);
+}
+
 fmi2Status fmu_check_outputs_finite(const FMUInstance *inst, const char *what, const void *mem)
 {
     const ModelInfo *info = inst->info;
     size_t r;
+    int ok = 1;
+    for (r = 0; r < inst->nspans; r++) ok &= all_finite((const unsigned char *)mem + inst->spans[r].offset, inst->spans[r].count);
+    if (ok) return fmi2OK;
+    /* some element is not finite: find the first, for the message */
     for (r = 0; r < info->nvars; r++) {
         const FMUVariable *var = &info->vars[r];
         int k, n = var->count ? var->count : 1;

@@ -150,6 +150,30 @@ typedef enum { FMU_LOG_ERROR = 0, FMU_LOG_WARNING = 1, FMU_LOG_EVENTS = 2, FMU_L
 extern const char *const FMU_LOG_NAMES[FMU_NLOG];
 extern const char *const FMU_LOG_DESCRIPTIONS[FMU_NLOG];
 
+/** What fmi2Get/SetXXX need of one value reference, found in O(1) (FMUInstance.slot[vr]). */
+typedef struct FMUSlot {
+    double min;            /**< smallest legal value of the element (the row's min; -FMU_INF: unbounded) */
+    double max;            /**< largest legal value (the row's max; FMU_INF: unbounded) */
+    unsigned offset;       /**< byte offset of the element in the model memory */
+    unsigned short row;    /**< row of the variable table holding the element */
+    unsigned char type;    /**< FMUType of the variable */
+    unsigned char flags;   /**< FMU_SLOT_* bits: computed output, settable before / after initialisation */
+} FMUSlot;
+
+/** FMUSlot.flags: an output or calculated parameter (computed by the model: refresh before a get). */
+#define FMU_SLOT_COMPUTED 1u
+/** FMUSlot.flags: settable in the states Instantiated and InitializationMode. */
+#define FMU_SLOT_SET_INIT 2u
+/** FMUSlot.flags: settable in the state StepComplete (inputs, tunable parameters). */
+#define FMU_SLOT_SET_STEP 4u
+
+/** A run of consecutive Real elements computed by the model (outputs, calculated parameters and
+ *  locals) in the model memory: what fmu_check_outputs_finite scans. */
+typedef struct FMUSpan {
+    size_t offset; /**< byte offset of the first element in the model memory */
+    size_t count;  /**< number of doubles in the run */
+} FMUSpan;
+
 /** One FMU instance: framework bookkeeping plus the model memory. No pointers into shared state. */
 typedef struct FMUInstance {
     const ModelInfo *info;           /**< the model (const, shared by all instances) */
@@ -161,7 +185,9 @@ typedef struct FMUInstance {
     double time;                     /**< current communication point (s) */
     int dirty;                       /**< 1: outputs must be recomputed before the next get */
     void *model;                     /**< model memory: info->model_size bytes */
-    unsigned short *vr_row;          /**< table row of each value reference 0 … nvr-1 (owned) */
+    FMUSlot *slot;                   /**< access data of each value reference 0 … nvr-1 (owned) */
+    FMUSpan *spans;                  /**< runs of computed Real elements, merged where adjacent (owned) */
+    size_t nspans;                   /**< number of runs in spans */
 } FMUInstance;
 
 /** Logs through the importer's callback if category `cat` is enabled (printf-style format). */
@@ -189,8 +215,15 @@ fmi2Status fmu_check_value(const FMUInstance *inst, const FMUVariable *var, int 
  */
 fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const void *mem, int with_outputs);
 
-/** Checks that every Real output and calculated parameter in `mem` is finite; fmi2Error naming the
- *  first one that is not (`what` prefixes the message). */
+/**
+ * Fills the access index of a model: slot[vr] for every value reference 0 … nvr-1 and the runs
+ * of computed Real elements (spans, at most nvars of them; their number into *nspans). Returns 0,
+ * or -1 if the table cannot be indexed (a row number or offset beyond the slot's field widths).
+ */
+int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t *nspans);
+
+/** Checks that every Real output and calculated parameter in `mem` is finite (one pass over the
+ *  instance's spans); fmi2Error naming the first one that is not (`what` prefixes the message). */
 fmi2Status fmu_check_outputs_finite(const FMUInstance *inst, const char *what, const void *mem);
 
 /** Writes the full FMI name of element k of var ("name" or "name[k+1]") into buf; returns buf. */
