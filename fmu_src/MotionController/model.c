@@ -273,22 +273,22 @@ typedef struct ElasticRef {
 static void taylor_shift(const ModelVariables *v, const double q5[NJ], double dt, double out[5][NJ])
 {
     const double *d[6];
+    double c[6]; /* c[j] = dt^j / j!, built by the same products as term by term (bit-identical), once */
     int i, k, j;
+    c[0] = 1.0;
+    for (j = 0; j < 5; j++) c[j + 1] = c[j] * (dt / (j + 1));
     d[0] = v->q_ref;
     d[1] = v->qd_ref;
     d[2] = v->qdd_ref;
     d[3] = v->qddd_ref;
     d[4] = v->qdddd_ref;
     d[5] = q5;
-    for (k = 0; k < 5; k++)
-        for (i = 0; i < NJ; i++) {
-            double sum = 0.0, c = 1.0;
-            for (j = 0; k + j < 6; j++) { /* sum_j q^(k+j) dt^j / j! */
-                sum += d[k + j][i] * c;
-                c *= dt / (j + 1);
-            }
-            out[k][i] = sum;
-        }
+    for (k = 0; k < 5; k++) { /* out[k] = sum_j q^(k+j) dt^j / j!, summed in the order of j for every joint */
+        double sum[NJ] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        for (j = 0; k + j < 6; j++)
+            for (i = 0; i < NJ; i++) sum[i] += d[k + j][i] * c[j];
+        memcpy(out[k], sum, sizeof sum);
+    }
 }
 
 /**
