@@ -253,6 +253,49 @@ def test_illegal_calls_and_bad_input_are_errors_with_messages(model: str) -> Non
         f.step(0.00025)
 
 
+def test_fast_and_general_get_set_paths_agree(model: str) -> None:
+    """fmi2Get/SetXXX take a call-free fast path unless calls are logged, and fall back to the
+    general path (call checks, output refresh, messages) on any doubt; with logCalls on, every
+    call takes the general path. A run gives bit-identical values on both, and both refuse the
+    same calls with the same messages."""
+    path = fmu_path(model)
+    seen: list[list[np.ndarray]] = []
+    for logging in (False, True):
+        with FMU(path, logging=logging) as f:
+            f.initialize()
+            reals = [v for v in f.variables.values() if v.type == "Real"]
+            ints = [v for v in f.variables.values() if v.type == "Integer"]
+            inputs = [v for v in reals if v.causality == "input"]
+            got: list[np.ndarray] = []
+            for _ in range(20):
+                if inputs:  # each input set again to its value: one batched set, then one per scalar
+                    now = f.slave.getReal([v.vr for v in inputs])
+                    f._call("fmi2SetReal", f.slave.setReal, [v.vr for v in inputs], now)
+                    for v, x in zip(inputs, now):
+                        f._call("fmi2SetReal", f.slave.setReal, [v.vr], [x])
+                f.step(0.00025)
+                got.append(np.array(f._call("fmi2GetReal", f.slave.getReal, [v.vr for v in reals])))
+                got.append(np.array([f._call("fmi2GetReal", f.slave.getReal, [v.vr])[0] for v in reals[::7]]))
+                if ints:
+                    got.append(np.array(f._call("fmi2GetInteger", f.slave.getInteger, [v.vr for v in ints])))
+            if logging:
+                assert sum("fmi2GetReal" in m for _, m in f.messages) >= 20  # the general path, logged
+            seen.append(got)
+            if ints:
+                with pytest.raises(FMUError, match=f"value reference {ints[0].vr} .* is of type Integer, not Real"):
+                    f._call("fmi2GetReal", f.slave.getReal, [reals[0].vr, ints[0].vr])
+                f.reset()
+                f.initialize()
+            bounded = next(((v, float(v.max)) for v in f.md.modelVariables
+                            if v.type == "Real" and v.causality == "input" and v.max is not None), None)
+            if bounded is not None:
+                var, hi = bounded
+                with pytest.raises(FMUError, match=re.escape(var.name) + ".*outside its legal range"):
+                    f._call("fmi2SetReal", f.slave.setReal, [var.valueReference], [2 * hi + 1])
+    for a, b in zip(*seen, strict=True):
+        assert a.tobytes() == b.tobytes()
+
+
 def test_logging_silent_when_off_and_by_category(model: str) -> None:
     path = fmu_path(model)
     with FMU(path, logging=False) as f:

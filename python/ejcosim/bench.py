@@ -279,7 +279,8 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 def main() -> int:
     """Run the benchmarks and print their figures (``--master-run STOP``: only one closed-loop
-    run of STOP s under the fmpy master, for :func:`closed_loop_instructions`)."""
+    run of STOP s under the fmpy master, for :func:`closed_loop_instructions`;
+    ``--no-identification``: all but the identification pipeline's timing at the end)."""
     if len(sys.argv) == 3 and sys.argv[1] == "--master-run":
         from .master import default_system
 
@@ -326,6 +327,8 @@ def main() -> int:
     if ins is not None:
         print(f"closed loop, instructions per step (callgrind, PTP): fmpy master {ins['master']:,.0f}, "
               f"C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f}")
+    if "--no-identification" in sys.argv[1:]:
+        return 0
     from .identification.cli import bench as identification_bench
 
     identification_bench()
