@@ -282,7 +282,8 @@ def test_fast_and_general_get_set_paths_agree(model: str) -> None:
                 assert sum("fmi2GetReal" in m for _, m in f.messages) >= 20  # the general path, logged
             seen.append(got)
             if ints:
-                with pytest.raises(FMUError, match=f"value reference {ints[0].vr} .* is of type Integer, not Real"):
+                wrong_type = f"value reference {ints[0].vr} .* is of type Integer, not Real"
+                with pytest.raises(FMUError, match=wrong_type):
                     f._call("fmi2GetReal", f.slave.getReal, [reals[0].vr, ints[0].vr])
                 f.reset()
                 f.initialize()
