@@ -131,7 +131,7 @@ fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const 
 
 int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t *nspans)
 {
-    size_t r, n = 0;
+    size_t r, n = 0, covered = 0; /* covered: value references filled (every one exactly once) */
     for (r = 0; r < info->nvars; r++) {
         const FMUVariable *var = &info->vars[r];
         const size_t size = var->type == FMU_Real ? sizeof(double) : sizeof(int);
@@ -144,6 +144,7 @@ int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t
             flags |= FMU_SLOT_SET_INIT; /* fmi2SetXXX rules of FMI 2.0 CS */
             if (var->variability == FMU_VAR_tunable) flags |= FMU_SLOT_SET_STEP;
         }
+        covered += count;
         for (j = 0; j < count; j++) {
             FMUSlot *sl = &slot[var->vr + j];
             sl->min = var->min;
@@ -163,7 +164,7 @@ int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t
         }
     }
     *nspans = n;
-    return 0;
+    return covered == info->nvr ? 0 : -1; /* rows sorted by vr without gaps: the sum of counts is nvr */
 }
 
 /**

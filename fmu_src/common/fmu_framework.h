@@ -218,7 +218,8 @@ fmi2Status fmu_check_variables(const FMUInstance *inst, const char *what, const 
 /**
  * Fills the access index of a model: slot[vr] for every value reference 0 … nvr-1 and the runs
  * of computed Real elements (spans, at most nvars of them; their number into *nspans). Returns 0,
- * or -1 if the table cannot be indexed (a row number or offset beyond the slot's field widths).
+ * or -1 if the table cannot be indexed (a row number or offset beyond the slot's field widths, or
+ * value references that do not cover 0 … nvr-1 once each).
  */
 int fmu_build_index(const ModelInfo *info, FMUSlot *slot, FMUSpan *spans, size_t *nspans);
 
