@@ -292,7 +292,8 @@ def open_loop_run(path: Path, stop: float = 10.0) -> dict[str, float]:
 
 def main() -> int:
     """Run the benchmarks and print their figures (``--master-run STOP LOOP``: only one
-    closed-loop run of STOP s under the fmpy master's LOOP, for :func:`closed_loop_instructions`)."""
+    closed-loop run of STOP s under the fmpy master's LOOP, for :func:`closed_loop_instructions`;
+    ``--no-identification``: all but the identification pipeline's timing at the end)."""
     if len(sys.argv) == 4 and sys.argv[1] == "--master-run":
         from .master import default_system
 
@@ -343,6 +344,8 @@ def main() -> int:
               f"{ins['master']:,.0f}, C harness {ins['harness']:,.0f}: master / harness {ins['ratio']:.2f} "
               f"(target <= 1.25); the master's Python loop {ins['python']:,.0f} "
               f"({ins['python_ratio']:.2f})")
+    if "--no-identification" in sys.argv[1:]:
+        return 0
     from .identification.cli import bench as identification_bench
 
     identification_bench()
