@@ -1,18 +1,24 @@
 """Step 1: resonances from a PRBS test, by a SISO ARX model of high order (paper §3.1, SPEC 6).
 
-From a :class:`~.data.Log` of kind ``prbs`` (joint i driven, the others braked):
+From a :class:`~.data.Log` of kind ``prbs`` (joint i driven, the others braked, at the log's own
+posture ``q0``):
 
 1. input ``u_i`` minus its holding current, output ``θ̇_Mi`` (backward difference of the encoder
    angle, as the drive computes it), both mean-free;
-2. optionally decimated by ``decimate`` (both filtered by the same zero-phase anti-alias
-   low-pass, which leaves their relation unchanged) — 1 kHz by default, the band of interest being
-   5–200 Hz;
+2. decimated by ``decimate`` (both filtered by the same zero-phase anti-alias low-pass, which
+   leaves their relation unchanged) — 1 kHz by default, the band of interest being 5–200 Hz;
 3. ARX ``A(q) y = B(q) u + e`` with ``na = nb = order`` (60 by default) and one sample of delay,
    by linear least squares (QR);
-4. FRF ``H(e^{jωT}) = B / A`` on a fine logarithmic grid; the anti-resonances f_Z are the notches
-   (local minima of |H|) and the resonances f_P the peaks, both with a prominence of at least
-   ``prominence_db`` on the log magnitude, between ``f_min`` and ``f_max``; each refined by a
-   parabola through the log magnitude.
+4. FRF ``H(e^{jωT}) = B / A`` on a fine logarithmic grid; the notches (local minima of |H|) and the
+   peaks, both with a prominence of at least ``prominence_db`` on the log magnitude, between
+   ``f_min`` and ``f_max``, detect the anti-resonances f_Z and the resonances f_P;
+5. each detected frequency f is read as the natural frequency of the ARX zero (notch) or pole
+   (peak) at it, in the ARX model sampled at the lowest rate of ``rates`` that still has
+   ``samples_per_period`` (10) samples per period of f: the equation error of an ARX fit weighs
+   the whole band up to the Nyquist frequency, so at 1 kHz the order is spent on the empty band
+   above the modes and the lowest zeros come out 2–4 % low (measured on the perturbed robots);
+   at 10–20 samples per period they are within 1 %. The same zero-phase decimation is used for
+   every rate; a frequency whose own-rate model shows no extremum near it keeps the 1 kHz value.
 
 Units: Hz, V, rad/s; the FRF in (rad/s)/V.
 """
@@ -112,6 +118,9 @@ class FRFResult:
     depth_Z: list[float] = field(default_factory=list)  #: notch prominences (dB)
     height_P: list[float] = field(default_factory=list)  #: peak prominences (dB)
     coherence: tuple[np.ndarray, np.ndarray] | None = None  #: (f, γ²) of the raw data (Welch)
+    q: np.ndarray | None = None  #: motor posture of the test (rad, link side n_G θ_M; the log's q0)
+    rate_Z: list[float] = field(default_factory=list)  #: sample rate (Hz) each f_Z was read at
+    rate_P: list[float] = field(default_factory=list)  #: sample rate (Hz) each f_P was read at
 
 
 def _refine(f: np.ndarray, mag: np.ndarray, k: int) -> float:
@@ -154,18 +163,9 @@ def modal_frequency(
     return float(f[k]), float(zeta[k])
 
 
-def identify_frf(
-    log: Log,
-    order: int = 60,
-    decimate: int = 4,
-    prominence_db: float = 3.0,
-    f_min: float = 3.0,
-    f_max: float | None = None,
-    n_grid: int = 6000,
-) -> FRFResult:
-    """Step 1 on one PRBS log: ARX(order, order, 1) from u_i to θ̇_Mi and the frequencies."""
-    if log.kind != "prbs":
-        raise ValueError(f"expected a PRBS log, got kind {log.kind!r}")
+def _records(log: Log, decimate: int) -> tuple[list[np.ndarray], list[np.ndarray], float]:
+    """Input (V) and output (rad/s) records of a PRBS log, decimated by ``decimate``, mean-free;
+    and their sample time (s)."""
     j = int(log.meta["joint"]) - 1
     u = log["u"][:, j] - float(np.asarray(log.meta.get("u_hold", [0.0] * 6))[j])
     y = log.omega_M()[:, j]
@@ -179,7 +179,48 @@ def identify_frf(
             yy = sig.decimate(yy, decimate, ftype="fir", zero_phase=True)
         us.append(uu - uu.mean())
         ys.append(yy - yy.mean())
-    dt = log.Ts * max(decimate, 1)
+    return us, ys, log.Ts * max(decimate, 1)
+
+
+def _read_at_rate(model: ARX, f_det: list[float], notch: bool, prominence_db: float,
+                  window: float = 0.1, n_grid: int = 3000) -> list[float | None]:
+    """The natural frequency (Hz) of ``model``'s zero (``notch``) or pole at its FRF extremum
+    nearest each detected frequency of ``f_det`` (within ±``window``); None where it has none."""
+    nyq = 0.5 / model.dt
+    freq = np.geomspace(1.0, 0.9 * nyq, n_grid)
+    fz, fp, _, _ = read_extrema(freq, model.frf(freq), prominence_db, 1.0, 0.9 * nyq)
+    ext = fz if notch else fp
+    zeros, poles = model.roots()
+    out: list[float | None] = []
+    for f in f_det:
+        near = [x for x in ext if abs(np.log(x / f)) < np.log1p(window)]
+        if not near:
+            out.append(None)
+            continue
+        x = min(near, key=lambda v: abs(np.log(v / f)))
+        fm, zeta = modal_frequency(zeros if notch else poles, x)
+        out.append(fm if np.isfinite(zeta) else None)
+    return out
+
+
+def identify_frf(
+    log: Log,
+    order: int = 60,
+    decimate: int = 4,
+    prominence_db: float = 3.0,
+    f_min: float = 3.0,
+    f_max: float | None = None,
+    n_grid: int = 6000,
+    rates: tuple[int, ...] = (8, 16),
+    samples_per_period: float = 10.0,
+) -> FRFResult:
+    """Step 1 on one PRBS log: ARX(order, order, 1) from u_i to θ̇_Mi and the frequencies (see the
+    module docstring). ``rates``: the further decimations a detected frequency may be read at
+    (each ARX(order) too); () reads every frequency at ``decimate``."""
+    if log.kind != "prbs":
+        raise ValueError(f"expected a PRBS log, got kind {log.kind!r}")
+    j = int(log.meta["joint"]) - 1
+    us, ys, dt = _records(log, decimate)
     model = arx_fit(ys, us, order, order, 1, dt)
     nyq = 0.5 / dt
     f_hi = min(f_max or 0.4 / dt, 0.9 * nyq)
@@ -187,23 +228,45 @@ def identify_frf(
     h = model.frf(freq)
     notch, peak, dz, hp = read_extrema(freq, h, prominence_db, f_min, f_hi)
     zeros, poles = model.roots()
-    mz = [modal_frequency(zeros, f) for f in notch]
-    mp = [modal_frequency(poles, f) for f in peak]
+    f_z = [modal_frequency(zeros, f) for f in notch]
+    f_p = [modal_frequency(poles, f) for f in peak]
+    rate_z = [1 / dt] * len(f_z)
+    rate_p = [1 / dt] * len(f_p)
+    # each frequency at the lowest rate with samples_per_period samples per period (module docstring)
+    for d in sorted((r for r in rates if r > decimate), reverse=False):
+        fs = 1 / (log.Ts * d)
+        todo_z = [k for k, (fr, _) in enumerate(f_z) if fr <= fs / samples_per_period]
+        todo_p = [k for k, (fr, _) in enumerate(f_p) if fr <= fs / samples_per_period]
+        if not todo_z and not todo_p:
+            continue
+        ud, yd, dtd = _records(log, d)
+        md = arx_fit(yd, ud, order, order, 1, dtd)
+        for todo, found, rate, is_notch in ((todo_z, f_z, rate_z, True), (todo_p, f_p, rate_p, False)):
+            # read at the extremum the detection rate found, so that the same mode is read
+            got = _read_at_rate(md, [(notch if is_notch else peak)[k] for k in todo], is_notch, prominence_db)
+            for k, g in zip(todo, got):
+                if g is not None:
+                    found[k] = (g, found[k][1])
+                    rate[k] = fs
     fc, coh = sig.coherence(us[0], ys[0], fs=1 / dt, nperseg=min(len(us[0]), 1024))
+    q0 = log.meta.get("q0")
     return FRFResult(
         j + 1,
         model,
         freq,
         h,
-        f_Z=[m[0] for m in mz],
-        f_P=[m[0] for m in mp],
+        f_Z=[m[0] for m in f_z],
+        f_P=[m[0] for m in f_p],
         notch=notch,
         peak=peak,
-        zeta_Z=[m[1] for m in mz],
-        zeta_P=[m[1] for m in mp],
+        zeta_Z=[m[1] for m in f_z],
+        zeta_P=[m[1] for m in f_p],
         depth_Z=dz,
         height_P=hp,
         coherence=(fc, coh),
+        q=None if q0 is None else np.asarray(q0, float),
+        rate_Z=rate_z,
+        rate_P=rate_p,
     )
 
 
