@@ -4,7 +4,7 @@ Only what a drive records is kept (:class:`~.data.Log`: u, θ_M, q_ref); the pla
 are never read. The FMU's own defaults (the nominal set) play the unknown truth.
 
 * :func:`prbs_experiment` — step 1: open-loop PRBS current on one joint around its holding
-  current, the other motors braked;
+  current, the other motors braked, at that joint's test posture (:func:`step1_posture`);
 * :func:`excitation_experiment` — step 2: the Fourier excitation trajectory (TrajectoryGenerator
   mode 4) under the joint servos;
 * :func:`step_experiment` — step 4: a motor-velocity step on one joint (mode 3) under the joint
@@ -130,6 +130,27 @@ def prbs(n: int, clock: int, amplitude: float, order: int = 15, seed: int = 1) -
     return amplitude * np.repeat(bits, clock)[:n]
 
 
+#: Step 1's wrist posture (rad) for the PRBS tests of joints 4 and 6: the paper's identification
+#: posture with θ5 = +90°. At θ5 = 0 the axes of joints 4 and 6 are collinear, so joint 6's gear
+#: mode couples into joint 4's motor-side FRF: where the two gear modes lie close (perturbed
+#: robots seeds 1 and 4: 143/146 and 176/178 Hz, 110/114 and 133/136 Hz) joint 4's FRF shows one
+#: notch–peak pair between them, 9–13 % from each. With axis 6 perpendicular to axis 4, joint 4's
+#: FRF has its own gear mode alone (ζ ≈ 0.03, 13–21 dB deep in the linearisations of the nominal
+#: robot and seeds 1–5).
+WRIST_POSTURE: np.ndarray = np.radians([0.0, 90.0, 0.0, 0.0, 90.0, 0.0])
+
+#: Joints whose PRBS test is run at :data:`WRIST_POSTURE` (the others at ``ID_POSTURE``).
+WRIST_JOINTS: tuple[int, ...] = (4, 6)
+
+
+def step1_posture(joint: int) -> np.ndarray:
+    """The motor posture (rad, link side) of joint ``joint``'s (1-based) PRBS test: the paper's
+    ``ID_POSTURE`` (joint 2 at 90°), the wrist joints 4 and 6 at :data:`WRIST_POSTURE`."""
+    if not 1 <= joint <= NJ:
+        raise ValueError(f"joint must be 1..{NJ}, got {joint}")
+    return (WRIST_POSTURE if joint in WRIST_JOINTS else ID_POSTURE).copy()
+
+
 #: Default PRBS current amplitude per joint (V): well above each motor's Coulomb friction
 #: (e u ≈ 5–20 f_M), small enough that the links stay within a few degrees.
 PRBS_AMPLITUDE: tuple[float, ...] = (9.0, 9.0, 3.0, 4.5, 1.5, 0.75)
@@ -141,7 +162,7 @@ def prbs_experiment(
     segments: int = 4,
     amplitude: float | None = None,
     clock: int = 4,
-    q0: Sequence[float] = ID_POSTURE,
+    q0: Sequence[float] | None = None,
     sensor: Sensor = Sensor(),
     seed: int = 1,
     fmu_dir: str | Path | None = None,
@@ -152,7 +173,9 @@ def prbs_experiment(
     """Step 1 on the FMU: ``segments`` records of ``duration`` s each (see :func:`prbs_record`),
     every one from rest at ``q0`` with its own PRBS (seeds ``seed``, ``seed + 1``, …), so that
     the open-loop drift of the gravity-loaded joints stays small; concatenated into one log whose
-    ``meta["segments"]`` holds the first sample of each record."""
+    ``meta["segments"]`` holds the first sample of each record. ``q0`` (rad): the test posture,
+    default the joint's :func:`step1_posture`."""
+    q0 = step1_posture(joint) if q0 is None else q0
     logs = [
         prbs_record(joint, duration, amplitude, clock, q0, sensor, seed + k, fmu_dir, highpass, plant, drive)
         for k in range(segments)
@@ -168,7 +191,7 @@ def prbs_record(
     duration: float = 4.0,
     amplitude: float | None = None,
     clock: int = 4,
-    q0: Sequence[float] = ID_POSTURE,
+    q0: Sequence[float] | None = None,
     sensor: Sensor = Sensor(),
     seed: int = 1,
     fmu_dir: str | Path | None = None,
@@ -177,13 +200,15 @@ def prbs_record(
     drive: Drive = Drive(),
 ) -> Log:
     """Step 1 on the FMU: joint ``joint`` (1-based) free, the other five motors braked, at motor
-    posture ``q0`` (rad); u = holding current + PRBS (``clock`` samples per bit), open loop.
+    posture ``q0`` (rad; default the joint's :func:`step1_posture`); u = holding current + PRBS
+    (``clock`` samples per bit), open loop.
 
     The holding current is the one the servo delivered at rest before the loop was opened:
     e u_hold = n_G τ_G at the start (here read once from the plant's gear torque at the sagged
     start, the same number a drive shows). Returns the log at Ts = 0.25 ms.
     """
     j = joint - 1
+    q0 = step1_posture(joint) if q0 is None else q0
     amp = PRBS_AMPLITUDE[j] if amplitude is None else amplitude
     n = int(round(duration / TS))
     brake = [True] * NJ

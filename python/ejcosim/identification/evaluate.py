@@ -4,8 +4,9 @@ every acceptance figure, computed here so that :mod:`.report` only formats.
 :func:`evaluate` takes a pipeline :class:`~.pipeline.Result` and, optionally, the true set (the
 plant FMU's parameters when the FMU played the robot) and returns an :class:`Evaluation`:
 
-* step 1: the true resonances of the plant's linearisation at its sagged posture and each
-  identified frequency's deviation from them; the paper's six frequencies;
+* step 1: the true resonances of the plant's linearisation at the sagged posture of each joint's
+  own test (the posture its PRBS log records) and each identified frequency's deviation from them;
+  the paper's six frequencies (at the paper's posture);
 * step 2: the well-excited classification (standard deviation and torque share) and the errors;
 * step 4: the identifiable parameters and their errors, the step-4 simulator's responses with the
   step-3 and the identified set (:func:`simulate_steps`);
@@ -96,7 +97,9 @@ class Evaluation:
 
     checks: Checks
     truth: PlantParameters | None
-    q_true: np.ndarray  #: posture of the true linearisation of step 1 (rad)
+    q_true: np.ndarray  #: posture of the true linearisation of step 1 (rad), the paper's (joint 1's test)
+    #: per tested joint: the sagged link posture of its own test (rad), where its truth is computed
+    q_true_joint: dict[int, np.ndarray] = field(default_factory=dict)
     true_frfs: dict[int, JointFRF] = field(default_factory=dict)
     step1: list[Step1Match] = field(default_factory=list)
     paper_identified: dict[str, float] = field(default_factory=dict)
@@ -181,8 +184,9 @@ def _unseen(res: Result, ev: Evaluation) -> None:
         prom, at = max(cands) if cands else (0.0, math.nan)
         u = UnseenJoint(j, float(prom), float(at))
         if ev.truth is not None:
-            u.true_f_Z, u.true_f_P, u.true_zeta = gear_mode(ev.truth, ev.q_true, j)
-            _, _, tdz, thp = read_extrema(f, true_frf(ev.truth, ev.q_true, j, f), prominence_db=0.0,
+            qj = ev.q_true_joint.get(j, ev.q_true)
+            u.true_f_Z, u.true_f_P, u.true_zeta = gear_mode(ev.truth, qj, j)
+            _, _, tdz, thp = read_extrema(f, true_frf(ev.truth, qj, j, f), prominence_db=0.0,
                                           f_min=3.0, f_max=STEP1_BAND_HZ)
             u.true_prominence_db = float(max(tdz + thp, default=0.0))
         ev.unseen.append(u)
@@ -229,7 +233,7 @@ def _step1(res: Result, ev: Evaluation) -> None:
 
     if ev.truth is not None:
         for j, r in sorted(res.frfs.items()):
-            tf = joint_frf(ev.truth, ev.q_true, j)
+            tf = joint_frf(ev.truth, ev.q_true_joint.get(j, ev.q_true), j)
             ev.true_frfs[j] = tf
             for kind, found, tl in (("f_Z", r.f_Z, tf.f_Z), ("f_P", r.f_P, tf.f_P)):
                 for t in (x for x in tl if x < STEP1_BAND_HZ):
@@ -299,8 +303,17 @@ def evaluate(res: Result, truth: PlantParameters | None = None, run_validation: 
     say = progress or (lambda s: None)
     cfg = res.config
     on_fmu = truth is not None and cfg.data is None
-    q_true = plant_posture(cfg.fmu_dir, res.q_step1, cfg.robot) if on_fmu else res.q_step1
-    ev = Evaluation(Checks(), truth, q_true)
+    sagged: dict[tuple[float, ...], np.ndarray] = {}
+
+    def true_posture(q: np.ndarray) -> np.ndarray:
+        """The plant's sagged posture at motor posture q (the motor posture itself with logged data)."""
+        key = tuple(np.round(np.asarray(q, float), 9).tolist())
+        if key not in sagged:
+            sagged[key] = plant_posture(cfg.fmu_dir, q, cfg.robot) if on_fmu else np.asarray(q, float)
+        return sagged[key]
+
+    ev = Evaluation(Checks(), truth, true_posture(res.q_step1))
+    ev.q_true_joint = {j: true_posture(res.q_step1 if r.q is None else r.q) for j, r in res.frfs.items()}
     say("evaluation: steps 1 and 2")
     _step1(res, ev)
     _step2(res, ev)

@@ -1,19 +1,21 @@
 """Step 3: initial elastic-joint parameters from steps 1 and 2 (paper §3.4, SPEC 6).
 
-Each joint is taken as a two-inertia system at the step-1 posture: motor inertia J_M = m_M/n_G²
-and link inertia J_L on a gear spring k_G (link side), J_M + J_L = M_ii(θ) the diagonal element
-of the rigid model's inertia (4) at that posture (which the paper chose to make joint 1's the
-largest), so that::
+Each joint is taken as a two-inertia system at its step-1 posture (the posture of its PRBS test,
+:attr:`.frf.FRFResult.q`: the paper's for joints 1–3 and 5, the wrist posture θ5 = 90° for joints
+4 and 6, see :func:`.acquire.step1_posture`): motor inertia J_M = m_M/n_G² and link inertia J_L on
+a gear spring k_G (link side), J_M + J_L = M_ii(θ) the diagonal element of the rigid model's
+inertia (4) at that posture (which the paper chose to make joint 1's the largest), so that::
 
     ω_Z² = k_G / J_L,   ω_P² = k_G (1/J_L + 1/J_M)   ⇒   J_M = M_ii (f_Z/f_P)²,  k_G = ω_Z² J_L
 
 * joints 1 and 2 (IA1, IA2 are inside ZZR1, ZZR2 in step 2): J_M and k_G from f_Z, f_P;
   ZZR1, ZZR2 of the link model = step 2's minus J_M;
 * joints 3–6 (IA known from step 2): J_M = IA, J_L = M_ii − IA and k_G = ω_Z² J_L with the
-  joint's own anti-resonance f_Z (the lowest one in its FRF that an earlier joint does not
-  already show, as f_Z3 = 32 Hz and f_Z5 = 55 Hz in the paper); a joint whose FRF shows none (a
-  gear mode damped too much to show, as joint 6's) has no measured f_Z: its k_G is the one given
-  with the drive data (``k_G_given``, the gear's data sheet) and is flagged as given, not measured.
+  joint's own anti-resonance f_Z (the lowest one in its FRF that an earlier joint tested at the
+  same posture does not already show, as f_Z3 = 32 Hz and f_Z5 = 55 Hz in the paper); a joint
+  whose FRF shows none (a gear mode damped too much to show, as joint 6's) has no measured f_Z:
+  its k_G is the one given with the drive data (``k_G_given``, the gear's data sheet) and is
+  flagged as given, not measured.
 
 Damping: d_M/n_G² = d_L = d_G = 0.5 FV (the paper's tentative split); f_M = n_G FS. All other
 link base parameters (products included) are step 2's.
@@ -36,6 +38,27 @@ from .rigid import RigidResult, link_parameters
 ZZ_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
 
 
+def test_posture(frfs: dict[int, FRFResult], joint: int, q: np.ndarray) -> np.ndarray:
+    """The posture (rad) of joint ``joint``'s step-1 test: its FRF's, else ``q``."""
+    r = frfs.get(joint)
+    return np.asarray(q if r is None or r.q is None else r.q, float)
+
+
+def _key(q: np.ndarray) -> tuple[float, ...]:
+    return tuple(np.round(np.asarray(q, float), 9).tolist())
+
+
+def posture_groups(frfs: dict[int, FRFResult], q: np.ndarray) -> list[tuple[np.ndarray, list[int]]]:
+    """The tested joints grouped by their test posture (:func:`test_posture`): (posture, joints)
+    in order of the first joint of each group. The anti-resonances (all motors braked) are the
+    link system's modes at a posture, common to the FRFs of one group only."""
+    groups: dict[tuple[float, ...], tuple[np.ndarray, list[int]]] = {}
+    for j in sorted(frfs):
+        qj = test_posture(frfs, j, q)
+        groups.setdefault(_key(qj), (qj, []))[1].append(j)
+    return list(groups.values())
+
+
 @dataclass
 class JointFrequencies:
     """The frequencies step 3 uses per joint (Hz; NaN where not available) and their origin."""
@@ -49,18 +72,20 @@ def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05) -> JointFre
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
-    attributed to an earlier joint is that joint's (the zeros are the braked link system's modes,
-    common to every FRF), so joint i's own is the lowest remaining one; NaN where there is none."""
+    attributed to an earlier joint tested at the same posture is that joint's (the zeros are the
+    braked link system's modes, common to every FRF at one posture), so joint i's own is the lowest
+    remaining one; NaN where there is none."""
     f_z = np.full(NJ, np.nan)
     f_p = np.full(NJ, np.nan)
     src: list[str] = []
-    known: list[float] = []
+    known: dict[tuple[float, ...], list[float]] = {}
     for j in range(1, NJ + 1):
         r = frfs.get(j)
-        zs = [] if r is None else [z for z in r.f_Z if all(abs(z / k - 1) > tol for k in known)]
+        kn = known.setdefault(_key(r.q) if r is not None and r.q is not None else (), [])
+        zs = [] if r is None else [z for z in r.f_Z if all(abs(z / k - 1) > tol for k in kn)]
         if zs:
             f_z[j - 1] = zs[0]
-            known.append(zs[0])
+            kn.append(zs[0])
             # the resonance above it: the lowest peak above the anti-resonance
             ps = [p for p in (r.f_P if r else []) if p > zs[0]]
             if ps:
@@ -77,7 +102,7 @@ class InitialResult:
     """Step 3's set and the two-inertia quantities behind it (link side, per joint)."""
 
     params: PlantParameters
-    M_ii: np.ndarray  #: diagonal of the rigid inertia M(θ) at the step-1 posture (kg m²)
+    M_ii: np.ndarray  #: diagonal element i of the rigid inertia M(θ) at joint i's step-1 posture (kg m²)
     J_M: np.ndarray  #: motor inertia m_M/n_G² (kg m²)
     J_L: np.ndarray  #: link inertia M_ii − J_M (kg m²)
     freqs: JointFrequencies
@@ -92,14 +117,16 @@ def initial_parameters(
     k_G_given: np.ndarray | None = None,
     name: str = "identified_initial",
 ) -> InitialResult:
-    """Step 3 (see the module docstring); ``q``: the step-1 posture (rad); ``k_G_given`` (N m/rad,
-    6): the drive's gear stiffnesses, used only for joints whose anti-resonance step 1 did not see."""
+    """Step 3 (see the module docstring); ``q``: the step-1 posture (rad) of a joint whose FRF does
+    not record its own; ``k_G_given`` (N m/rad, 6): the drive's gear stiffnesses, used only for
+    joints whose anti-resonance step 1 did not see."""
     n_G = np.asarray(n_G, float)
     fr = joint_frequencies(frfs)
     pi = link_parameters(rigid)
     ia = np.array([0.0, 0.0] + [rigid.value[f"IA{i}"] for i in range(3, 7)])
-    m_rigid = np.asarray(symbolic.functions()["mass"](q, np.array([pi[k] for k in ALL_BASE_NAMES])))
-    m_ii = np.diag(m_rigid) + ia
+    pv = np.array([pi[k] for k in ALL_BASE_NAMES])
+    mass = symbolic.functions()["mass"]
+    m_ii = np.array([np.asarray(mass(test_posture(frfs, j + 1, q), pv))[j, j] for j in range(NJ)]) + ia
     wz = 2 * np.pi * fr.f_Z
     j_m = ia.copy()
     pi_link = dict(pi)
@@ -160,7 +187,8 @@ def measured_frequencies(
     frfs: dict[int, FRFResult], tol: float = 0.03
 ) -> tuple[list[float], dict[int, list[float]]]:
     """All distinct anti-resonances of the step-1 FRFs (the braked link system's modes, shared by
-    every joint; within ``tol`` they are one) and each joint's resonances (Hz)."""
+    every joint tested at one posture; within ``tol`` they are one) and each joint's resonances
+    (Hz). Pass the FRFs of one posture group (:func:`posture_groups`)."""
     zeros: list[float] = []
     for j in sorted(frfs):
         for z in frfs[j].f_Z:
@@ -198,17 +226,21 @@ def refine_frequencies(
     init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined"
 ) -> Refinement:
     """An extension of step 3 (not in the paper): k_G (6) and the motor inertias m_M1, m_M2 fitted
-    so that the undamped linearisation of the full 6-DOF elastic model at the step-1 posture
+    so that the undamped linearisation of the full 6-DOF elastic model at each step-1 posture
     (:func:`ejcosim.model.resonances.system_matrices`, with step 2's link inertia) has every
-    anti-resonance and resonance step 1 found, each paired with the nearest model frequency.
+    anti-resonance and resonance step 1 found there, each paired with the nearest model frequency
+    (``q``: the posture of a joint whose FRF does not record its own).
     The two-inertia formulas treat each joint alone; the anti-resonances f_Z3 and f_Z5 are in fact
     coupled modes of several links, which puts their k_G far off (×2–3) — a poor start for step 4.
     Joints whose gear mode step 1 did not see keep their value. Damping is left as step 3 set it."""
     import scipy.optimize as so
 
     p0 = init.params
-    zeros, poles = measured_frequencies(frfs)
-    joints = [j for j in sorted(poles) if poles[j]]
+    # per posture group: its posture, distinct anti-resonances, the joints with resonances
+    groups = []
+    for qg, js in posture_groups(frfs, q):
+        zs, ps = measured_frequencies({j: frfs[j] for j in js})
+        groups.append((qg, zs, {j: ps[j] for j in js if ps[j]}))
     seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1].startswith("step 1")]
     free_k = [j - 1 for j in seen]
 
@@ -238,35 +270,43 @@ def refine_frequencies(
             author=p0.author,
         )
 
-    n_res = len(zeros) + sum(len(poles[j]) for j in joints)
+    n_res = sum(len(zs) + sum(len(v) for v in ps.values()) for _, zs, ps in groups)
 
     def residual(x: np.ndarray) -> np.ndarray:
-        try:
-            mz, mp = _model_frequencies(unpack(x), q, joints)
-        except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
-            return np.full(n_res, 10.0)
-        r = [
-            np.min(np.abs(np.log(np.abs(mz) / f)))
-            * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
-            for f in zeros
-        ]
-        for j in joints:
-            for f in poles[j]:
-                k = int(np.argmin(np.abs(np.log(np.abs(mp[j]) / f))))
-                r.append(np.log(abs(mp[j][k]) / f))
+        r = []
+        for qg, zeros, poles in groups:
+            try:
+                mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
+            except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
+                return np.full(n_res, 10.0)
+            r += [
+                np.min(np.abs(np.log(np.abs(mz) / f)))
+                * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
+                for f in zeros
+            ]
+            for j in sorted(poles):
+                for f in poles[j]:
+                    k = int(np.argmin(np.abs(np.log(np.abs(mp[j]) / f))))
+                    r.append(np.log(abs(mp[j][k]) / f))
         return np.array(r)
 
     def table(x: np.ndarray) -> list[float]:
-        mz, mp = _model_frequencies(unpack(x), q, joints)
-        vals = [float(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))]) for f in zeros]
-        for j in joints:
-            vals += [float(mp[j][np.argmin(np.abs(np.log(np.abs(mp[j]) / f)))]) for f in poles[j]]
+        vals = []
+        for qg, zeros, poles in groups:
+            mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
+            vals += [float(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))]) for f in zeros]
+            for j in sorted(poles):
+                vals += [float(mp[j][np.argmin(np.abs(np.log(np.abs(mp[j]) / f)))]) for f in poles[j]]
         return vals
 
     x0 = np.zeros(len(free_k) + 2)
     before = table(x0)
     sol = so.least_squares(residual, x0, method="lm", x_scale=1.0, diff_step=1e-4, max_nfev=400)
     after = table(sol.x)
-    labels = [("f_Z", f) for f in zeros] + [(f"f_P joint {j}", f) for j in joints for f in poles[j]]
+    labels = []
+    for qg, zeros, poles in groups:
+        at = "" if len(groups) == 1 else f" at {np.degrees(qg).round(1).tolist()}°"
+        labels += [(f"f_Z{at}", f) for f in zeros]
+        labels += [(f"f_P joint {j}{at}", f) for j in sorted(poles) for f in poles[j]]
     pairs = [(w, f, b, a) for (w, f), b, a in zip(labels, before, after)]
     return Refinement(unpack(sol.x), pairs, int(sol.nfev))

@@ -295,7 +295,7 @@ def run(
             "the logs must include PRBS (step 1), excitation (step 2) and velocity-step (step 4) "
             f"experiments; got kinds {sorted({lg.kind for lg in logs.values()})}"
         )
-    any_log = next(iter(prbs.values()))
+    any_log = prbs[min(prbs)]  # the lowest tested joint: the paper's posture
     drive = cfg.drive or acquire.Drive.from_values(any_log.meta, "step-1 log")
     q1 = np.asarray(any_log.meta.get("q0", ID_POSTURE), float)
 

@@ -80,7 +80,7 @@ def fig_frf(
     joints: list[int],
     path: Path,
     truth: PlantParameters | None,
-    q_true: np.ndarray | None,
+    q_true: dict[int, np.ndarray] | np.ndarray | None,
     title: str,
 ) -> Path:
     n = len(joints)
@@ -92,8 +92,9 @@ def fig_frf(
         h = r.frf[sel]
         ax, axp = axes[0, k], axes[1, k]
         ax.loglog(f, np.abs(h), lw=1.2, label=f"ARX({r.model.a.size - 1}) from PRBS data")
-        if truth is not None and q_true is not None:
-            ht = _true_frf(truth, q_true, j, f)
+        qj = q_true.get(j) if isinstance(q_true, dict) else q_true
+        if truth is not None and qj is not None:
+            ht = _true_frf(truth, qj, j, f)
             ax.loglog(f, np.abs(ht), "k--", lw=0.8, label="plant linearisation (truth)")
             axp.semilogx(f, np.degrees(np.unwrap(np.angle(ht))), "k--", lw=0.8)
         axp.semilogx(f, np.degrees(np.unwrap(np.angle(h))), lw=1.2)
@@ -249,18 +250,27 @@ def _unseen_text(res: Result, ev: Evaluation) -> list[str]:
 
 def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
     cfg = res.config
+    from .initial import posture_groups
+
+    groups = posture_groups(res.frfs, res.q_step1)
+    where = "; ".join(f"joint{'s' if len(js) > 1 else ''} {', '.join(map(str, js))} at q = "
+                      f"{np.degrees(qg).round(1).tolist()}°" for qg, js in groups)
+    prbs_ts = res.logs[next(k for k in res.logs if k.startswith('prbs'))].Ts
+    rates = sorted({round(x) for r in res.frfs.values() for x in r.rate_Z + r.rate_P})
     L = [
         "## Step 1 — resonances (PRBS, ARX, FRF)",
         "",
         "PRBS current (±amplitude, 1 ms bits, high-passed at 2 Hz to limit the open-loop drift) on "
-        "one joint "
-        f"around its holding current, the other five motors braked, at q = "
-        f"{np.degrees(res.q_step1).round(1).tolist()}°; {cfg.prbs_segments} records of "
-        f"{cfg.prbs_duration:g} s. "
+        "one joint around its holding current, the other five motors braked, at the joint's test "
+        f"posture ({where}; θ5 = 90° puts axis 6 across axis 4, so that joint 6's gear mode does not "
+        f"couple into joint 4's FRF); {cfg.prbs_segments} records of {cfg.prbs_duration:g} s. "
         f"SISO ARX({cfg.arx_order}, {cfg.arx_order}, 1) by least squares at "
-        f"{1 / (res.logs[next(k for k in res.logs if k.startswith('prbs'))].Ts * cfg.arx_decimate):.0f} Hz "
+        f"{1 / (prbs_ts * cfg.arx_decimate):.0f} Hz "
         "(zero-phase FIR decimation of u and θ̇_M alike); the FRF's notches and peaks (prominence ≥ 3 dB) "
-        "located, each read as the natural frequency |s|/2π of the ARX zero / pole at it.",
+        "located, each read as the natural frequency |s|/2π of the ARX zero / pole at it, in the ARX "
+        "model at the lowest rate with at least 10 samples per period of that frequency (rates used: "
+        f"{', '.join(f'{x} Hz' for x in rates)}; an ARX fit's equation error weighs the whole band up to "
+        "the Nyquist frequency, which biases the lowest modes at the fastest rate).",
         "",
     ]
     if ev.truth is not None:
@@ -300,9 +310,10 @@ def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
         f"{100 * ev.contribution['FS4'][0]:.0f} % of joint 4's torque in step 2.)",
         "",
     ]
-    fig_frf(res, [1], out / "fig03_frf_joint1.png", ev.truth, ev.q_true,
+    fig_frf(res, [1], out / "fig03_frf_joint1.png", ev.truth, ev.q_true_joint,
             "Fig. 3-like: FRF of joint 1 (others braked)")
-    fig_frf(res, [j for j in sorted(res.frfs) if j != 1], out / "fig04_frf_joints.png", ev.truth, ev.q_true,
+    fig_frf(res, [j for j in sorted(res.frfs) if j != 1], out / "fig04_frf_joints.png", ev.truth,
+            ev.q_true_joint,
             "Fig. 4-like: FRFs of the other joints")
     return L
 
