@@ -8,7 +8,7 @@ posture ``q0``):
 2. decimated by ``decimate`` (both filtered by the same zero-phase anti-alias low-pass, which
    leaves their relation unchanged) — 1 kHz by default, the band of interest being 5–200 Hz;
 3. ARX ``A(q) y = B(q) u + e`` with ``na = nb = order`` (60 by default) and one sample of delay,
-   by linear least squares (QR);
+   by linear least squares (normal equations of the column-scaled regressor, refined once);
 4. FRF ``H(e^{jωT}) = B / A`` on a fine logarithmic grid; the notches (local minima of |H|) and the
    peaks, both with a prominence of at least ``prominence_db`` on the log magnitude, between
    ``f_min`` and ``f_max``, detect the anti-resonances f_Z and the resonances f_P;
@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.signal as sig
 
 from .data import Log
@@ -88,7 +89,13 @@ def arx_fit(
         raise ValueError(f"ARX({na}, {nb}): {len(target)} equations are too few")
     scale = np.linalg.norm(phi, axis=0)
     scale[scale == 0] = 1.0
-    theta, *_ = np.linalg.lstsq(phi / scale, target, rcond=None)
+    ps = phi / scale
+    # normal equations of the column-scaled regressor (condition number 2e3-1e4 on the PRBS logs,
+    # so 1e7-1e8 squared: well within double precision), one step of iterative refinement; an
+    # SVD/QR solve costs 5-10x more, and 50x more where multithreaded BLAS meets a busy machine
+    gram = sla.cho_factor(ps.T @ ps)
+    theta = sla.cho_solve(gram, ps.T @ target)
+    theta += sla.cho_solve(gram, ps.T @ (target - ps @ theta))
     theta /= scale
     e = target - phi @ theta
     return ARX(
