@@ -108,12 +108,16 @@ def test_arx_fit_is_exact_on_arx_data() -> None:
 
 @pytest.mark.slow
 def test_step1_finds_each_joints_resonances_within_3_percent(result: pipeline.Result, sagged) -> None:
-    """Acceptance: f_Z and f_P of each tested joint within 3 % of the plant's linearisation, with the
-    default noise (17-bit encoder, 2e-5 rad)."""
+    """Acceptance: f_Z and f_P of each tested joint within 3 % of the plant's linearisation at the
+    sagged posture of its own test (joints 4 and 6 at the wrist posture), with the default noise
+    (17-bit encoder, 2e-5 rad)."""
+    from ejcosim.identification.evaluate import plant_posture
+
     worst = 0.0
     for j in range(1, 6):
         r = result.frfs[j]
-        tf = joint_frf(TRUTH, sagged, j)
+        assert np.allclose(r.q, acquire.step1_posture(j))
+        tf = joint_frf(TRUTH, sagged if j != 4 else plant_posture(None, r.q), j)
         for found, true in ((r.f_Z, tf.f_Z), (r.f_P, tf.f_P)):
             assert len(found) == len(true), (j, found, true)
             for f, t in zip(found, true, strict=True):
