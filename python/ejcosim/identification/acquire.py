@@ -135,8 +135,8 @@ def prbs(n: int, clock: int, amplitude: float, order: int = 15, seed: int = 1) -
 #: mode couples into joint 4's motor-side FRF: where the two gear modes lie close (perturbed
 #: robots seeds 1 and 4: 143/146 and 176/178 Hz, 110/114 and 133/136 Hz) joint 4's FRF shows one
 #: notch–peak pair between them, 9–13 % from each. With axis 6 perpendicular to axis 4, joint 4's
-#: FRF has its own gear mode alone (ζ ≈ 0.03, 13–21 dB deep in the linearisations of the nominal
-#: robot and seeds 1–5).
+#: FRF has its own gear mode alone (ζ = 0.02–0.04, 13–21 dB deep in the damped linearisations of
+#: the nominal robot and seeds 1–5).
 WRIST_POSTURE: np.ndarray = np.radians([0.0, 90.0, 0.0, 0.0, 90.0, 0.0])
 
 #: Joints whose PRBS test is run at :data:`WRIST_POSTURE` (the others at ``ID_POSTURE``).

@@ -287,8 +287,8 @@ def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
         L += [
             "**Largest deviation over every resonance and anti-resonance found: "
             f"{ev.checks.step1_max_dev:.2f} %** "
-            "(acceptance: 3 %). True values: the undamped linearisation of the plant's own parameters at its "
-            "sagged posture (`ejcosim.model.resonances.joint_frf`).",
+            "(acceptance: 3 %). True values: the undamped linearisation of the plant's own parameters at the "
+            "sagged posture of each joint's test (`ejcosim.model.resonances.joint_frf`).",
             "",
         ]
     L += _unseen_text(res, ev)
@@ -422,7 +422,8 @@ def section_step3(res: Result, ev: Evaluation) -> list[str]:
     L = [
         "## Step 3 — initial elastic parameters",
         "",
-        "Two-inertia model per joint at the step-1 posture: J_M + J_L = M_ii (rigid model, IA included), "
+        "Two-inertia model per joint at its step-1 test posture: J_M + J_L = M_ii (rigid model, IA "
+        "included), "
         "J_M = M_ii (f_Z/f_P)² for joints 1, 2 (IA3…IA6 from step 2), k_G = (2π f_Z)² J_L; "
         "d_M/n_G² = d_L = d_G = FV/2, f_M = n_G FS. Then (not in the paper) k_G and m_M1, m_M2 refined so "
         "that the 6-DOF linearisation has all step-1 frequencies: the coupled modes f_Z3, f_Z5 make the "
