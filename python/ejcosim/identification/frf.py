@@ -11,7 +11,8 @@ posture ``q0``):
    by linear least squares (normal equations of the column-scaled regressor, refined once);
 4. FRF ``H(e^{jωT}) = B / A`` on a fine logarithmic grid; the notches (local minima of |H|) and the
    peaks, both with a prominence of at least ``prominence_db`` on the log magnitude, between
-   ``f_min`` and ``f_max``, detect the anti-resonances f_Z and the resonances f_P;
+   ``f_min`` and ``f_max`` (default a quarter of the sample rate: 250 Hz), detect the
+   anti-resonances f_Z and the resonances f_P;
 5. each detected frequency f is read as the natural frequency of the ARX zero (notch) or pole
    (peak) at it, in the ARX model sampled at the lowest rate of ``rates`` that still has
    ``samples_per_period`` (10) samples per period of f: the equation error of an ARX fit weighs
@@ -230,8 +231,12 @@ def identify_frf(
     us, ys, dt = _records(log, decimate)
     model = arx_fit(ys, us, order, order, 1, dt)
     nyq = 0.5 / dt
-    f_hi = min(f_max or 0.4 / dt, 0.9 * nyq)
-    freq = np.geomspace(1.0, f_hi, n_grid)
+    f_grid = min(0.4 / dt, 0.9 * nyq)
+    # detection up to a quarter of the sample rate (250 Hz at 1 kHz): towards 0.4 f_s the
+    # decimation's anti-alias filter leaves u and θ̇_M both near zero and their ratio is noise
+    # (a 397 Hz "notch" in joint 6's FRF of perturbed robot seed 2)
+    f_hi = min(f_max or 0.25 / dt, f_grid)
+    freq = np.geomspace(1.0, f_grid, n_grid)
     h = model.frf(freq)
     notch, peak, dz, hp = read_extrema(freq, h, prominence_db, f_min, f_hi)
     zeros, poles = model.roots()

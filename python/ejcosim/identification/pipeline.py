@@ -197,10 +197,10 @@ def acquire_logs(
     return logs, design
 
 
-def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str], None],
+def _consistent(init: initial.InitialResult, qs: list[np.ndarray], say: Callable[[str], None],
                 margin: float = 2e-4) -> initial.InitialResult:
-    """Step 3's set with M_L positive definite at the step-1 posture, which the frequency
-    refinement's linearisation needs: if step 2's link model is indefinite there (a poorly
+    """Step 3's set with M_L positive definite at every step-1 posture ``qs`` (rad), which the
+    frequency refinement's linearisation needs: if step 2's link model is indefinite there (a poorly
     excited ZZ term, e.g. ZZR4 beside IA4), the ZZ terms it needs are raised, each by the least
     amount (:func:`.elastic.raise_zz`, over the workspace postures)."""
     from dataclasses import replace as dc_replace
@@ -208,11 +208,11 @@ def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str]
     from ..model.linear import link_matrices
 
     p = init.params
-    if np.linalg.eigvalsh(link_matrices(p.pi_vector(), q1)[0])[0] > 0:
+    if all(np.linalg.eigvalsh(link_matrices(p.pi_vector(), q)[0])[0] > 0 for q in qs):
         return init
     cons = elastic.Consistency()
     pv, lam = elastic.raise_zz(p.pi_vector(), elastic.p_vector(p), cons, margin)
-    say(f"step 3: M_L of step 2's link model not positive definite at the step-1 posture: ZZ terms raised "
+    say(f"step 3: M_L of step 2's link model not positive definite at a step-1 posture: ZZ terms raised "
         f"where M_L needs it (smallest eigenvalue over the workspace {lam:.3g} kg m²)")
     return dc_replace(init, params=elastic.with_p(p, pv, p.name, p.description))
 
@@ -233,7 +233,8 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
     )
     t = time.perf_counter()
     k_drive = np.asarray(drive.k_G)
-    init_a = _consistent(initial.initial_parameters(frfs, rigid_a, n_g, e, q1, k_drive), q1, say)
+    qs = [q1] + [r.q for r in frfs.values() if r.q is not None]  # every joint's test posture
+    init_a = _consistent(initial.initial_parameters(frfs, rigid_a, n_g, e, q1, k_drive), qs, say)
     ref_a = initial.refine_frequencies(init_a, frfs, q1) if cfg.refine else None
     tm["step3"] = time.perf_counter() - t
     rigid_b, rigid_b37 = rigid_a, rigid_a37
@@ -250,7 +251,7 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
         say("step 2: pass b with the gear-deflection correction from step 3's k_G")
     t = time.perf_counter()
     k_drive = np.asarray(drive.k_G)
-    init_b = _consistent(initial.initial_parameters(frfs, rigid_b, n_g, e, q1, k_drive), q1, say)
+    init_b = _consistent(initial.initial_parameters(frfs, rigid_b, n_g, e, q1, k_drive), qs, say)
     ref_b = initial.refine_frequencies(init_b, frfs, q1) if cfg.refine else None
     tm["step3"] += time.perf_counter() - t
     start = ref_b.params if ref_b else init_b.params
