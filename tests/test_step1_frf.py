@@ -6,6 +6,8 @@
   and the PRBS test on the FMU reads it within 3 %.
 * Each frequency read at the lowest sample rate with 10 samples per period: at 1 kHz seed 3's f_Z2
   (9.4 Hz) came out 4.1 % low.
+* Joint 6's gear mode shows neither notch nor peak (damped to ζ = 0.23–0.49 on every robot), and
+  nothing else is read in its place (seed 2: a 397 Hz "notch" near 0.4 f_s once was).
 * The rate rule and the accuracy on synthetic data of a known three-inertia chain.
 """
 
@@ -81,6 +83,16 @@ def test_low_anti_resonance_read_at_its_own_rate() -> None:
     for found, true in ((r.f_Z, tf.f_Z), (r.f_P, tf.f_P)):
         for f in _in_band(true):
             assert abs(frf.nearest(found, f) / f - 1) < 0.03, (f, found)
+
+
+def test_joint6_shows_no_gear_mode_and_nothing_in_its_place() -> None:
+    """Seed 2, joint 6 at the wrist posture: no notch or peak in the detection band, so step 3
+    takes k_G6 from the drive data (no frequency assumed, none misread)."""
+    v = perturb.perturb_robot(2, NOMINAL, PARAMS / "TV800_nominal.md")
+    r = frf.identify_frf(acquire.prbs_experiment(6, plant=fmu_values(v.params)))
+    assert r.f_Z == [] and r.f_P == [], (r.f_Z, r.f_P)
+    jf = initial.joint_frequencies({6: r})
+    assert not np.isfinite(jf.f_Z[5]) and "drive data" in jf.source[5]
 
 
 def _chain_log() -> tuple[Log, np.ndarray, np.ndarray]:
