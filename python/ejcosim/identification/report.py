@@ -103,7 +103,7 @@ def fig_frf(
         for p in r.f_P:
             ax.axvline(p, color="r", lw=0.7, ls=":")
         lab = ", ".join([f"f_Z {z:.1f}" for z in r.f_Z[:2]] + [f"f_P {p:.1f}" for p in r.f_P[:2]])
-        ax.set_title(f"joint {j}: u{j} → θ̇_M{j}\n{lab} Hz", fontsize=9)
+        ax.set_title(f"joint {j}: u{j} → θ̇_M{j}\n{lab + ' Hz' if lab else 'no notch or peak'}", fontsize=9)
         ax.set_ylabel("|G| (rad/s per V)")
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
