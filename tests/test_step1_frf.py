@@ -137,3 +137,12 @@ def test_reading_rate_rule_on_a_known_chain() -> None:
     for f, rate in zip(r.f_Z + r.f_P, r.rate_Z + r.rate_P):
         assert rate == next(x for x in (250.0, 500.0, 1000.0) if f <= x / 10), (f, rate)
     assert frf.identify_frf(log, rates=()).rate_Z == [1000.0, 1000.0]
+
+
+def test_normal_equations_from_the_lag_structure_are_exact() -> None:
+    rng = np.random.default_rng(1)
+    y, u = rng.normal(size=500), rng.normal(size=500)
+    phi, target = frf._arx_rows(y, u, 7, 5, 2)
+    gram, rhs = frf._normal_equations(y, u, 7, 5, 2)
+    assert np.allclose(gram, phi.T @ phi, rtol=1e-12, atol=1e-10)
+    assert np.allclose(rhs, phi.T @ target, rtol=1e-12, atol=1e-10)

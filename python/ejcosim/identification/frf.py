@@ -76,11 +76,47 @@ def _arx_rows(y: np.ndarray, u: np.ndarray, na: int, nb: int, nk: int) -> tuple[
     return phi, y[n0:]
 
 
+def _lagged_gram(a: np.ndarray, la: int, na: int, b: np.ndarray, lb: int, nb: int, n0: int) -> np.ndarray:
+    """G[p, q] = Σ_{k=n0}^{N-1} a[k - la - p] b[k - lb - q] (p < na, q < nb): the Gram block of two
+    sets of consecutive lags. The first row and column by dot products, the rest by the exact
+    recursion along the diagonals G[p+1, q+1] = G[p, q] + a[n0-1-la-p] b[n0-1-lb-q]
+    - a[N-1-la-p] b[N-1-lb-q]: O(N (na + nb)) instead of O(N na nb), and no multithreaded BLAS
+    product (which a busy machine slows 10-50x)."""
+    n = len(a)
+    g = np.empty((na, nb))
+    wa = a[n0 - la : n - la]
+    g[0] = [wa @ b[n0 - lb - q : n - lb - q] for q in range(nb)]
+    wb = b[n0 - lb : n - lb]
+    g[:, 0] = [a[n0 - la - p : n - la - p] @ wb for p in range(na)]
+    pa, qb = la + np.arange(na), lb + np.arange(nb)
+    d = np.outer(a[n0 - 1 - pa], b[n0 - 1 - qb]) - np.outer(a[n - 1 - pa], b[n - 1 - qb])
+    for p in range(1, na):
+        g[p, 1:] = g[p - 1, :-1] + d[p - 1, :-1]
+    return g
+
+
+def _normal_equations(y: np.ndarray, u: np.ndarray, na: int, nb: int,
+                      nk: int) -> tuple[np.ndarray, np.ndarray]:
+    """Φᵀ Φ and Φᵀ y of one record's ARX regressor (:func:`_arx_rows`; columns -y(k-1) … -y(k-na),
+    u(k-nk) … u(k-nk-nb+1))."""
+    n0 = max(na, nb + nk - 1)
+    yy = _lagged_gram(y, 1, na, y, 1, na, n0)
+    yu = -_lagged_gram(y, 1, na, u, nk, nb, n0)
+    uu = _lagged_gram(u, nk, nb, u, nk, nb, n0)
+    gram = np.block([[yy, yu], [yu.T, uu]])
+    rhs = np.concatenate([-_lagged_gram(y, 0, 1, y, 1, na, n0)[0], _lagged_gram(y, 0, 1, u, nk, nb, n0)[0]])
+    return gram, rhs
+
+
 def arx_fit(
     y: np.ndarray | list[np.ndarray], u: np.ndarray | list[np.ndarray], na: int, nb: int, nk: int, dt: float
 ) -> ARX:
     """Least-squares ARX(na, nb, nk) of output y on input u (1-D arrays of equal length, or lists
-    of such records: the regressor rows of each record are stacked)."""
+    of such records: the regressor rows of each record are stacked).
+
+    By the normal equations of the column-scaled regressor (condition number 2e3–1e4 on the
+    PRBS logs, so 1e7–1e8 squared: well within double precision) with one step of iterative
+    refinement; Φᵀ Φ from the lag structure (:func:`_lagged_gram`)."""
     ys = [np.asarray(v, float) for v in (y if isinstance(y, list) else [y])]
     us = [np.asarray(v, float) for v in (u if isinstance(u, list) else [u])]
     parts = [_arx_rows(a, b, na, nb, nk) for a, b in zip(ys, us, strict=True)]
@@ -88,16 +124,14 @@ def arx_fit(
     target = np.concatenate([p[1] for p in parts])
     if len(target) < 4 * (na + nb):
         raise ValueError(f"ARX({na}, {nb}): {len(target)} equations are too few")
-    scale = np.linalg.norm(phi, axis=0)
+    normal = [_normal_equations(a, b, na, nb, nk) for a, b in zip(ys, us, strict=True)]
+    gram = sum(g for g, _ in normal)
+    rhs = sum(r for _, r in normal)
+    scale = np.sqrt(np.diag(gram))
     scale[scale == 0] = 1.0
-    ps = phi / scale
-    # normal equations of the column-scaled regressor (condition number 2e3-1e4 on the PRBS logs,
-    # so 1e7-1e8 squared: well within double precision), one step of iterative refinement; an
-    # SVD/QR solve costs 5-10x more, and 50x more where multithreaded BLAS meets a busy machine
-    gram = sla.cho_factor(ps.T @ ps)
-    theta = sla.cho_solve(gram, ps.T @ target)
-    theta += sla.cho_solve(gram, ps.T @ (target - ps @ theta))
-    theta /= scale
+    cho = sla.cho_factor(gram / np.outer(scale, scale))
+    theta = sla.cho_solve(cho, rhs / scale) / scale
+    theta += sla.cho_solve(cho, (phi.T @ (target - phi @ theta)) / scale) / scale
     e = target - phi @ theta
     return ARX(
         np.concatenate([[1.0], theta[:na]]),
