@@ -80,7 +80,7 @@ def fig_frf(
     joints: list[int],
     path: Path,
     truth: PlantParameters | None,
-    q_true: np.ndarray | None,
+    q_true: dict[int, np.ndarray] | np.ndarray | None,
     title: str,
 ) -> Path:
     n = len(joints)
@@ -92,8 +92,9 @@ def fig_frf(
         h = r.frf[sel]
         ax, axp = axes[0, k], axes[1, k]
         ax.loglog(f, np.abs(h), lw=1.2, label=f"ARX({r.model.a.size - 1}) from PRBS data")
-        if truth is not None and q_true is not None:
-            ht = _true_frf(truth, q_true, j, f)
+        qj = q_true.get(j) if isinstance(q_true, dict) else q_true
+        if truth is not None and qj is not None:
+            ht = _true_frf(truth, qj, j, f)
             ax.loglog(f, np.abs(ht), "k--", lw=0.8, label="plant linearisation (truth)")
             axp.semilogx(f, np.degrees(np.unwrap(np.angle(ht))), "k--", lw=0.8)
         axp.semilogx(f, np.degrees(np.unwrap(np.angle(h))), lw=1.2)
@@ -102,7 +103,7 @@ def fig_frf(
         for p in r.f_P:
             ax.axvline(p, color="r", lw=0.7, ls=":")
         lab = ", ".join([f"f_Z {z:.1f}" for z in r.f_Z[:2]] + [f"f_P {p:.1f}" for p in r.f_P[:2]])
-        ax.set_title(f"joint {j}: u{j} → θ̇_M{j}\n{lab} Hz", fontsize=9)
+        ax.set_title(f"joint {j}: u{j} → θ̇_M{j}\n{lab + ' Hz' if lab else 'no notch or peak'}", fontsize=9)
         ax.set_ylabel("|G| (rad/s per V)")
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
@@ -249,18 +250,27 @@ def _unseen_text(res: Result, ev: Evaluation) -> list[str]:
 
 def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
     cfg = res.config
+    from .initial import posture_groups
+
+    groups = posture_groups(res.frfs, res.q_step1)
+    where = "; ".join(f"joint{'s' if len(js) > 1 else ''} {', '.join(map(str, js))} at q = "
+                      f"{np.degrees(qg).round(1).tolist()}°" for qg, js in groups)
+    prbs_ts = res.logs[next(k for k in res.logs if k.startswith('prbs'))].Ts
+    rates = sorted({round(x) for r in res.frfs.values() for x in r.rate_Z + r.rate_P})
     L = [
         "## Step 1 — resonances (PRBS, ARX, FRF)",
         "",
         "PRBS current (±amplitude, 1 ms bits, high-passed at 2 Hz to limit the open-loop drift) on "
-        "one joint "
-        f"around its holding current, the other five motors braked, at q = "
-        f"{np.degrees(res.q_step1).round(1).tolist()}°; {cfg.prbs_segments} records of "
-        f"{cfg.prbs_duration:g} s. "
+        "one joint around its holding current, the other five motors braked, at the joint's test "
+        f"posture ({where}; θ5 = 90° puts axis 6 across axis 4, so that joint 6's gear mode does not "
+        f"couple into joint 4's FRF); {cfg.prbs_segments} records of {cfg.prbs_duration:g} s. "
         f"SISO ARX({cfg.arx_order}, {cfg.arx_order}, 1) by least squares at "
-        f"{1 / (res.logs[next(k for k in res.logs if k.startswith('prbs'))].Ts * cfg.arx_decimate):.0f} Hz "
+        f"{1 / (prbs_ts * cfg.arx_decimate):.0f} Hz "
         "(zero-phase FIR decimation of u and θ̇_M alike); the FRF's notches and peaks (prominence ≥ 3 dB) "
-        "located, each read as the natural frequency |s|/2π of the ARX zero / pole at it.",
+        "located, each read as the natural frequency |s|/2π of the ARX zero / pole at it, in the ARX "
+        "model at the lowest rate with at least 10 samples per period of that frequency (rates used: "
+        f"{', '.join(f'{x} Hz' for x in rates)}; an ARX fit's equation error weighs the whole band up to "
+        "the Nyquist frequency, which biases the lowest modes at the fastest rate).",
         "",
     ]
     if ev.truth is not None:
@@ -277,8 +287,8 @@ def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
         L += [
             "**Largest deviation over every resonance and anti-resonance found: "
             f"{ev.checks.step1_max_dev:.2f} %** "
-            "(acceptance: 3 %). True values: the undamped linearisation of the plant's own parameters at its "
-            "sagged posture (`ejcosim.model.resonances.joint_frf`).",
+            "(acceptance: 3 %). True values: the undamped linearisation of the plant's own parameters at the "
+            "sagged posture of each joint's test (`ejcosim.model.resonances.joint_frf`).",
             "",
         ]
     L += _unseen_text(res, ev)
@@ -300,9 +310,10 @@ def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
         f"{100 * ev.contribution['FS4'][0]:.0f} % of joint 4's torque in step 2.)",
         "",
     ]
-    fig_frf(res, [1], out / "fig03_frf_joint1.png", ev.truth, ev.q_true,
+    fig_frf(res, [1], out / "fig03_frf_joint1.png", ev.truth, ev.q_true_joint,
             "Fig. 3-like: FRF of joint 1 (others braked)")
-    fig_frf(res, [j for j in sorted(res.frfs) if j != 1], out / "fig04_frf_joints.png", ev.truth, ev.q_true,
+    fig_frf(res, [j for j in sorted(res.frfs) if j != 1], out / "fig04_frf_joints.png", ev.truth,
+            ev.q_true_joint,
             "Fig. 4-like: FRFs of the other joints")
     return L
 
@@ -411,7 +422,8 @@ def section_step3(res: Result, ev: Evaluation) -> list[str]:
     L = [
         "## Step 3 — initial elastic parameters",
         "",
-        "Two-inertia model per joint at the step-1 posture: J_M + J_L = M_ii (rigid model, IA included), "
+        "Two-inertia model per joint at its step-1 test posture: J_M + J_L = M_ii (rigid model, IA "
+        "included), "
         "J_M = M_ii (f_Z/f_P)² for joints 1, 2 (IA3…IA6 from step 2), k_G = (2π f_Z)² J_L; "
         "d_M/n_G² = d_L = d_G = FV/2, f_M = n_G FS. Then (not in the paper) k_G and m_M1, m_M2 refined so "
         "that the 6-DOF linearisation has all step-1 frequencies: the coupled modes f_Z3, f_Z5 make the "
