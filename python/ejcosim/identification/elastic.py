@@ -38,6 +38,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import control_law as cl
 from ..model import symbolic
@@ -136,7 +137,10 @@ _W: dict = {}
 def _worker_init(
     exps: list[Experiment], c: np.ndarray, compiled: bool | str, decimate: int, r: float
 ) -> None:
-    _W.update(sim=sm.Simulator(compiled=compiled), exps=exps, c=c, dec=decimate, r=r)
+    # one BLAS thread per worker: the workers are the parallelism, and J^T J must not depend on
+    # the machine's thread count
+    _W.update(sim=sm.Simulator(compiled=compiled), exps=exps, c=c, dec=decimate, r=r,
+              blas=threadpool_limits(1))
 
 
 def _weights(n: int, dec: int, ts: float, r: float) -> tuple[np.ndarray, np.ndarray]:
@@ -186,6 +190,7 @@ class Objective:
         workers: int = 2,
     ) -> None:
         self.workers = max(1, min(workers, len(exps)))
+        self.n_exps = len(exps)
         self.n_evals = 0
         self.n_sens = 0
         if compiled is True:
@@ -209,7 +214,11 @@ class Objective:
             parts = _eval(p, sens)
         else:
             asyncs = [pl.apply_async(_eval_task, ((p, sens),)) for pl in self.pool]
-            parts = [x for a in asyncs for x in a.get()]
+            got = [a.get() for a in asyncs]
+            # back into the experiments' order (worker w holds experiments w, w + workers, ...):
+            # the sums below then add the same terms in the same order whatever the number of
+            # workers, so E_V, H and g are bit-identical for 1, 2, ... workers
+            parts = [got[i % self.workers][i // self.workers] for i in range(self.n_exps)]
         cost = sum(x[0] for x in parts)
         n = sum(x[3] for x in parts)
         if not sens:
