@@ -45,7 +45,7 @@ class JointFrequencies:
     source: list[str] = field(default_factory=list)
 
 
-def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05) -> JointFrequencies:
+def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.03) -> JointFrequencies:
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
@@ -195,7 +195,8 @@ class Refinement:
 
 
 def refine_frequencies(
-    init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined"
+    init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined",
+    prior: float = 0.0,
 ) -> Refinement:
     """An extension of step 3 (not in the paper): k_G (6) and the motor inertias m_M1, m_M2 fitted
     so that the undamped linearisation of the full 6-DOF elastic model at the step-1 posture
@@ -209,7 +210,11 @@ def refine_frequencies(
     p0 = init.params
     zeros, poles = measured_frequencies(frfs)
     joints = [j for j in sorted(poles) if poles[j]]
-    seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1].startswith("step 1")]
+    # every joint whose FRF shows a mode takes part (the zeros are coupled modes of several
+    # joints: a joint whose own anti-resonance lies within 5 % of another joint's, as joint 5's
+    # lowest beside joint 1's, is "unseen" by the two-inertia formulas, yet its k_G shapes them)
+    seen = [j for j in range(1, NJ + 1)
+            if init.freqs.source[j - 1].startswith("step 1") or (j in frfs and (frfs[j].f_Z or frfs[j].f_P))]
     free_k = [j - 1 for j in seen]
 
     def unpack(x: np.ndarray) -> PlantParameters:
@@ -240,32 +245,43 @@ def refine_frequencies(
 
     n_res = len(zeros) + sum(len(poles[j]) for j in joints)
 
+    def paired(measured: list[float], model: np.ndarray) -> np.ndarray:
+        """The model frequency paired with each measured one: one to one (no two measured
+        frequencies on the same model mode), least total |log| mismatch."""
+        cost = np.abs(np.log(np.abs(model)[None, :] / np.asarray(measured)[:, None]))
+        rows, cols = so.linear_sum_assignment(cost)
+        out = np.empty(len(measured))
+        out[rows] = model[cols]
+        return out
+
     def residual(x: np.ndarray) -> np.ndarray:
         try:
             mz, mp = _model_frequencies(unpack(x), q, joints)
         except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
-            return np.full(n_res, 10.0)
-        r = [
-            np.min(np.abs(np.log(np.abs(mz) / f)))
-            * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
-            for f in zeros
-        ]
-        for j in joints:
-            for f in poles[j]:
-                k = int(np.argmin(np.abs(np.log(np.abs(mp[j]) / f))))
-                r.append(np.log(abs(mp[j][k]) / f))
-        return np.array(r)
+            return np.full(n_res + len(x), 10.0)
+        r = [np.log(np.abs(paired(zeros, mz)) / zeros)]
+        r += [np.log(np.abs(paired(poles[j], mp[j])) / poles[j]) for j in joints]
+        return np.concatenate(r + [prior * x])
 
     def table(x: np.ndarray) -> list[float]:
         mz, mp = _model_frequencies(unpack(x), q, joints)
-        vals = [float(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))]) for f in zeros]
+        vals = [float(v) for v in paired(zeros, mz)]
         for j in joints:
-            vals += [float(mp[j][np.argmin(np.abs(np.log(np.abs(mp[j]) / f)))]) for f in poles[j]]
+            vals += [float(v) for v in paired(poles[j], mp[j])]
         return vals
 
     x0 = np.zeros(len(free_k) + 2)
     before = table(x0)
-    sol = so.least_squares(residual, x0, method="lm", x_scale=1.0, diff_step=1e-4, max_nfev=400)
+    # starts: step 3's values, and the coupled joints (3-6) softer by 2, 4, 8: their two-inertia
+    # k_G are 2-7x too stiff, from where the pairing of modes can lock onto the wrong ones
+    soft = np.array([float(j >= 3) for j in seen] + [0.0, 0.0])
+    sol = None
+    for f in (1.0, 0.5, 0.25, 0.125):
+        s = so.least_squares(residual, x0 + np.log(f) * soft, method="lm", x_scale=1.0, diff_step=1e-4,
+                             max_nfev=400)
+        if sol is None or s.cost < sol.cost - 1e-12:
+            sol = s
+    assert sol is not None
     after = table(sol.x)
     labels = [("f_Z", f) for f in zeros] + [(f"f_P joint {j}", f) for j in joints for f in poles[j]]
     pairs = [(w, f, b, a) for (w, f), b, a in zip(labels, before, after)]

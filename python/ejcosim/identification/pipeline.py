@@ -217,6 +217,16 @@ def _consistent(init: initial.InitialResult, q1: np.ndarray, say: Callable[[str]
     return dc_replace(init, params=elastic.with_p(p, pv, p.name, p.description))
 
 
+#: Step 2's pass b is kept only if its relative torque residual is at most this times pass a's
+#: (the correction needs step 3's first k_G, m_M; a wrong one makes the fit worse, not better).
+PASS_B_MAX_RESIDUAL = 1.5
+
+
+def _relative_residual(rr: rigid.RigidResult) -> float:
+    """RMS over the joints of each joint's residual RMS over its torque RMS (1)."""
+    return float(np.sqrt(np.mean((rr.residual_rms / rr.tau_rms) ** 2)))
+
+
 def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.ndarray,
                say: Callable[[str], None], tm: dict[str, float]) -> tuple:
     """Step 2 pass a, step 3, step 2 pass b (gear-deflection correction), step 3 again; returns
@@ -245,9 +255,15 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
         )
         samples_b = rigid.process(exc, cutoff=cfg.rigid_cutoff, deflection=d)
         rigid_b = rigid.identify_rigid(samples_b, rigid.RIGID_NAMES, v_min=cfg.v_min)
-        rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+        fit_a, fit_b = _relative_residual(rigid_a), _relative_residual(rigid_b)
+        if fit_b <= PASS_B_MAX_RESIDUAL * fit_a:
+            rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+            say("step 2: pass b with the gear-deflection correction from step 3's k_G")
+        else:  # step 3's first k_G, m_M made the correction worse than none: keep pass a
+            say(f"step 2: pass b (gear-deflection correction) fits worse than pass a (relative torque "
+                f"residual {fit_b:.3g} against {fit_a:.3g}): pass a kept")
+            rigid_b = rigid_a
         tm["step2"] += time.perf_counter() - t
-        say("step 2: pass b with the gear-deflection correction from step 3's k_G")
     t = time.perf_counter()
     k_drive = np.asarray(drive.k_G)
     init_b = _consistent(initial.initial_parameters(frfs, rigid_b, n_g, e, q1, k_drive), q1, say)
