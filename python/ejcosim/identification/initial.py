@@ -185,6 +185,10 @@ def _model_frequencies(
     return zeros, poles
 
 
+#: The refinement tries the softer starts only while a frequency is off by more than this (log).
+SOFTER_STARTS_ABOVE = 0.03
+
+
 @dataclass
 class Refinement:
     """The frequency refinement of step 3: the set, the frequencies it matches, the residuals."""
@@ -281,6 +285,8 @@ def refine_frequencies(
                              max_nfev=400)
         if sol is None or s.cost < sol.cost - 1e-12:
             sol = s
+        if np.max(np.abs(sol.fun[:n_res])) <= SOFTER_STARTS_ABOVE:  # every frequency matched
+            break
     assert sol is not None
     after = table(sol.x)
     labels = [("f_Z", f) for f in zeros] + [(f"f_P joint {j}", f) for j in joints for f in poles[j]]

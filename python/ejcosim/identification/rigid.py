@@ -94,15 +94,39 @@ def regressor_function(smooth: float = 0.0) -> ca.Function:
     )
 
 
+#: Samples per call of the mapped regressor (:func:`_mapped`; the last call is padded).
+_CHUNK = 1024
+
+
+@lru_cache(maxsize=2)
+def _mapped(smooth: float) -> tuple:
+    """The regressor mapped over :data:`_CHUNK` samples, as a CasADi buffer and its call: arrays
+    in and out without converting DMs (which costs 3 s for a 26000-sample log), and one map
+    built per process instead of one per length."""
+    f = regressor_function(smooth).map(_CHUNK)
+    buf, call = f.buffer()
+    return buf, call
+
+
 def regressor(
     q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, names: tuple[str, ...] = RIGID_NAMES, smooth: float = 0.0
 ) -> np.ndarray:
     """Stacked regressor (6 N × len(names)) at N samples (arrays N × 6), rows joint-major per
     sample (sample k: rows 6k … 6k+5)."""
     n = len(q)
-    f = regressor_function(smooth).map(n)
-    w = np.asarray(f(q.T, qd.T, qdd.T))  # 6 × (52 N), block k = sample k
-    w = w.reshape(NJ, n, len(RIGID_NAMES)).transpose(1, 0, 2).reshape(n * NJ, -1)
+    nc = -(-n // _CHUNK) * _CHUNK  # padded to whole chunks (the padding's rows are dropped)
+    x = np.zeros((3, nc, NJ))
+    x[0, :n], x[1, :n], x[2, :n] = q, qd, qdd
+    out = np.empty((nc // _CHUNK, _CHUNK * len(RIGID_NAMES), NJ))
+    buf, call = _mapped(smooth)
+    for c in range(nc // _CHUNK):
+        args = [np.ascontiguousarray(x[i, c * _CHUNK:(c + 1) * _CHUNK]) for i in range(3)]
+        for i, a in enumerate(args):  # row-major N × 6 = column-major 6 × N
+            buf.set_arg(i, memoryview(a.reshape(-1)))
+        buf.set_res(0, memoryview(out[c].reshape(-1)))
+        call()
+    # out[c] is column-major 6 × (52 chunk): sample k's 6 × 52 block at columns 52k … 52k+51
+    w = out.reshape(nc, len(RIGID_NAMES), NJ)[:n].transpose(0, 2, 1).reshape(n * NJ, -1)
     idx = [RIGID_NAMES.index(nm) for nm in names]
     return w[:, idx]
 
