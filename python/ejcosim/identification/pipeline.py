@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..model.resonances import ID_POSTURE
 from . import acquire, elastic, excitation, frf, initial, rigid
@@ -139,6 +140,14 @@ def acquire_logs(
     cfg: Config, progress: Callable[[str], None] | None = None, timings: dict[str, float] | None = None
 ) -> tuple[dict[str, Log], excitation.Design]:
     """Run every experiment on the FMU (the excitation design included); returns the logs."""
+    with threadpool_limits(1):
+        return _acquire_logs(cfg, progress, timings)
+
+
+def _acquire_logs(
+    cfg: Config, progress: Callable[[str], None] | None, timings: dict[str, float] | None
+) -> tuple[dict[str, Log], excitation.Design]:
+    """:func:`acquire_logs` itself."""
     say = _say(progress)
     tm = timings if timings is not None else {}
     drive = cfg.drive or acquire.Drive.paper()
@@ -279,8 +288,14 @@ def run(
     progress: Callable[[str], None] | None = None,
     logs: dict[str, Log] | None = None,
 ) -> Result:
-    """The whole pipeline (see the module docstring)."""
-    cfg = cfg or Config()
+    """The whole pipeline (see the module docstring), on one BLAS thread (so that the figures do
+    not depend on the machine's thread count; step 4 has its own worker processes)."""
+    with threadpool_limits(1):
+        return _run(cfg or Config(), progress, logs)
+
+
+def _run(cfg: Config, progress: Callable[[str], None] | None, logs: dict[str, Log] | None) -> Result:
+    """:func:`run` itself."""
     say = _say(progress)
     tm: dict[str, float] = {}
     t_all = time.perf_counter()
