@@ -116,13 +116,13 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def quick_config(cfg):
-    """Smaller experiments: four joints in step 1, fewer records and periods, three steps."""
+    """Smaller experiments: four joints in step 1, fewer records and periods, three steps (the
+    excitation design as the full settings: on one BLAS thread it takes seconds)."""
     return replace(
         cfg,
         step1_joints=(1, 2, 3, 5),
         prbs_segments=2,
         exc_periods=3,
-        exc_maxiter=40,
         step_joints=(1, 2, 3),
         step_after=0.15,
         max_iter=10,

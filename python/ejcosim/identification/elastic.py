@@ -423,6 +423,9 @@ def fit(
 
         cost, h, g, n_res = obj(p_of(z), sens=True)
         cost0 = cost
+        if not (np.isfinite(cost) and np.all(np.isfinite(h)) and np.all(np.isfinite(g))):
+            raise ValueError("step 4: the simulated step responses of the start set (step 3) are not finite "
+                             "(E_V = nan or inf): the start is not a usable model")
         # weak prior: z ~ N(0, prior²) around the step-3 values, in the units of E_V (s² = the
         # start's residual variance); it only holds the directions the data do not determine
         s2p = cost0 / n_res / prior**2 if prior > 0 else 0.0

@@ -169,7 +169,7 @@ def _unseen(res: Result, ev: Evaluation) -> None:
     from .frf import read_extrema
     from .initial import joint_frequencies
 
-    jf = joint_frequencies(res.frfs)
+    jf = joint_frequencies(res.frfs, coupled=res.initial_paper.coupled)
     for j in sorted(res.frfs):
         if math.isfinite(jf.f_Z[j - 1]):
             continue
@@ -241,7 +241,7 @@ def _step1(res: Result, ev: Evaluation) -> None:
         ev.checks.step1_max_dev = max(devs) if devs else None
         ev.paper_true = paper_frequencies(ev.truth, ev.q_true)
     _unseen(res, ev)
-    jf = joint_frequencies(res.frfs)
+    jf = joint_frequencies(res.frfs, coupled=res.initial_paper.coupled)
     ev.paper_identified = {"f_Z1": jf.f_Z[0], "f_P1": jf.f_P[0], "f_Z2": jf.f_Z[1], "f_P2": jf.f_P[1],
                            "f_Z3": jf.f_Z[2], "f_Z5": jf.f_Z[4]}
 

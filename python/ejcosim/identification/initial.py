@@ -45,22 +45,49 @@ class JointFrequencies:
     source: list[str] = field(default_factory=list)
 
 
-def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.03) -> JointFrequencies:
+#: Two joints are coupled at the step-1 posture where |M_ij| / sqrt(M_ii M_jj) of the rigid
+#: model's inertia (link and motors) reaches this (nominal and variants: ≥ 0.26 within the
+#: in-plane joints 2, 3, 5, ≤ 0.03 elsewhere).
+COUPLING = 0.1
+
+
+def coupled_joints(m: np.ndarray, threshold: float = COUPLING) -> np.ndarray:
+    """Which joints share modes (6 × 6 booleans, transitively closed) for the inertia ``m`` (kg m²,
+    at the step-1 posture): the modes of uncoupled groups (joint 1 about the vertical; the wrist's
+    roll joints) never show in each other's FRFs, so a zero of one is not the other's."""
+    d = np.sqrt(np.abs(np.diag(m)))
+    c = np.abs(m) / np.outer(d, d) >= threshold
+    for k in range(NJ):  # transitive closure (Warshall)
+        c = c | (c[:, [k]] & c[[k], :])
+    return c
+
+
+def _is_known(z: float, j: int, known: list[tuple[float, int]], tol: float,
+              coupled: np.ndarray | None) -> bool:
+    """Whether the zero z in joint j's FRF is within ``tol`` of one already listed from a joint
+    coupled to j (any joint if ``coupled`` is None)."""
+    return any(abs(z / k - 1) <= tol and (coupled is None or coupled[j - 1, i - 1]) for k, i in known)
+
+
+def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05,
+                      coupled: np.ndarray | None = None) -> JointFrequencies:
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
-    attributed to an earlier joint is that joint's (the zeros are the braked link system's modes,
-    common to every FRF), so joint i's own is the lowest remaining one; NaN where there is none."""
+    attributed to an earlier joint coupled to it (``coupled``, :func:`coupled_joints`; None: all)
+    is that joint's (the zeros are the braked link system's modes, common to the FRFs of the
+    joints that move in them), so joint i's own is the lowest remaining one; NaN where there is
+    none. Without the coupling, seed 5's joint 2 took its own 12.7 Hz for joint 1's 13.1 Hz."""
     f_z = np.full(NJ, np.nan)
     f_p = np.full(NJ, np.nan)
     src: list[str] = []
-    known: list[float] = []
+    known: list[tuple[float, int]] = []
     for j in range(1, NJ + 1):
         r = frfs.get(j)
-        zs = [] if r is None else [z for z in r.f_Z if all(abs(z / k - 1) > tol for k in known)]
+        zs = [] if r is None else [z for z in r.f_Z if not _is_known(z, j, known, tol, coupled)]
         if zs:
             f_z[j - 1] = zs[0]
-            known.append(zs[0])
+            known.append((zs[0], j))
             # the resonance above it: the lowest peak above the anti-resonance
             ps = [p for p in (r.f_P if r else []) if p > zs[0]]
             if ps:
@@ -81,6 +108,7 @@ class InitialResult:
     J_M: np.ndarray  #: motor inertia m_M/n_G² (kg m²)
     J_L: np.ndarray  #: link inertia M_ii − J_M (kg m²)
     freqs: JointFrequencies
+    coupled: np.ndarray | None = None  #: :func:`coupled_joints` of the rigid model at the posture
 
 
 def initial_parameters(
@@ -95,11 +123,12 @@ def initial_parameters(
     """Step 3 (see the module docstring); ``q``: the step-1 posture (rad); ``k_G_given`` (N m/rad,
     6): the drive's gear stiffnesses, used only for joints whose anti-resonance step 1 did not see."""
     n_G = np.asarray(n_G, float)
-    fr = joint_frequencies(frfs)
     pi = link_parameters(rigid)
     ia = np.array([0.0, 0.0] + [rigid.value[f"IA{i}"] for i in range(3, 7)])
     m_rigid = np.asarray(symbolic.functions()["mass"](q, np.array([pi[k] for k in ALL_BASE_NAMES])))
     m_ii = np.diag(m_rigid) + ia
+    coupled = coupled_joints(m_rigid + np.diag(ia))
+    fr = joint_frequencies(frfs, coupled=coupled)
     wz = 2 * np.pi * fr.f_Z
     j_m = ia.copy()
     pi_link = dict(pi)
@@ -145,7 +174,7 @@ def initial_parameters(
         "resonances (step 1) and the rigid model (step 2)",
         author="ejcosim.identification",
     )
-    return InitialResult(p, m_ii, j_m, j_l, fr)
+    return InitialResult(p, m_ii, j_m, j_l, fr, coupled)
 
 
 def gravity_check(p: PlantParameters, q: np.ndarray) -> np.ndarray:
@@ -157,16 +186,17 @@ def gravity_check(p: PlantParameters, q: np.ndarray) -> np.ndarray:
 
 
 def measured_frequencies(
-    frfs: dict[int, FRFResult], tol: float = 0.03
+    frfs: dict[int, FRFResult], tol: float = 0.03, coupled: np.ndarray | None = None
 ) -> tuple[list[float], dict[int, list[float]]]:
     """All distinct anti-resonances of the step-1 FRFs (the braked link system's modes, shared by
-    every joint; within ``tol`` they are one) and each joint's resonances (Hz)."""
-    zeros: list[float] = []
+    the joints that move in them; within ``tol`` of one in a coupled joint's FRF they are one, see
+    :func:`joint_frequencies`) and each joint's resonances (Hz)."""
+    known: list[tuple[float, int]] = []
     for j in sorted(frfs):
         for z in frfs[j].f_Z:
-            if all(abs(z / k - 1) > tol for k in zeros):
-                zeros.append(z)
-    return sorted(zeros), {j: list(frfs[j].f_P) for j in sorted(frfs)}
+            if not _is_known(z, j, known, tol, coupled):
+                known.append((z, j))
+    return sorted(z for z, _ in known), {j: list(frfs[j].f_P) for j in sorted(frfs)}
 
 
 def _model_frequencies(
@@ -212,7 +242,11 @@ def refine_frequencies(
     import scipy.optimize as so
 
     p0 = init.params
-    zeros, poles = measured_frequencies(frfs)
+    # with the coupling known, the readings of one mode in several FRFs (up to 4 % apart: seed
+    # 3's 8.98, 9.16 and 9.33 Hz) are one mode, and joint 1's 13.1 Hz beside the in-plane 12.7 Hz
+    # (seed 5) stays two
+    zeros, poles = (measured_frequencies(frfs) if init.coupled is None
+                    else measured_frequencies(frfs, 0.05, init.coupled))
     joints = [j for j in sorted(poles) if poles[j]]
     # every joint whose FRF shows a mode takes part (the zeros are coupled modes of several
     # joints: a joint whose own anti-resonance lies within 5 % of another joint's, as joint 5's

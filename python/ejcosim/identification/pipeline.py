@@ -60,7 +60,9 @@ class Config:
     exc_starts: int = 1
     exc_maxiter: int = 100
     rigid_cutoff: float = 5.0
-    v_min: float = 0.1
+    #: step 2 leaves out joint i's equation where |q̇_i| < v_min max|q̇_i| (stiction at the reversals);
+    #: 0.25 rather than 0.1: friction 0.4-1.3 % instead of 1.5-4.6 % on nominal and seeds 1, 3, 5
+    v_min: float = 0.25
     deflection: bool = True  #: step 2 pass b (gear-deflection correction)
     # step 3
     refine: bool = True  #: frequency refinement of step 3 (start of step 4)
