@@ -45,3 +45,33 @@ def test_step4_does_not_depend_on_the_number_of_workers() -> None:
         assert f.cost == fits[0].cost and f.cost < f.cost0
         assert np.array_equal(f.p, fits[0].p)
         assert np.array_equal(f.rel_std, fits[0].rel_std)
+
+
+def _frfs(zeros: dict[int, list[float]]) -> dict:
+    from ejcosim.identification.frf import FRFResult
+
+    return {j: FRFResult(j, None, np.zeros(0), np.zeros(0), f_Z=z, f_P=[]) for j, z in zeros.items()}
+
+
+def test_step3_attributes_anti_resonances_within_coupled_joints_only() -> None:
+    """Seed 5's readings (joint 1's own 13.1 Hz beside the in-plane 12.7 Hz) and seed 3's (one
+    in-plane mode read at 8.98, 9.33 and 9.16 Hz, 4 % apart): with the coupling of the nominal
+    model at the step-1 posture each joint gets its own anti-resonance."""
+    from ejcosim.identification import initial
+    from ejcosim.model import symbolic
+
+    m = np.asarray(symbolic.functions()["mass"](ID_POSTURE, NOMINAL.pi_vector()))
+    m += np.diag(NOMINAL.array("m_M") / NOMINAL.array("n_G") ** 2)
+    c = initial.coupled_joints(m)
+    groups = {tuple(np.flatnonzero(row) + 1) for row in c}
+    assert groups == {(1,), (2, 3, 5), (4,), (6,)}
+    seed5 = _frfs({1: [13.1], 2: [12.66, 35.82], 3: [12.64, 35.91, 52.31], 4: [107.54],
+                   5: [12.51, 35.86, 52.12], 6: []})
+    jf = initial.joint_frequencies(seed5, coupled=c)
+    assert np.allclose(jf.f_Z[:5], [13.1, 12.66, 35.91, 107.54, 52.12]) and np.isnan(jf.f_Z[5])
+    assert initial.measured_frequencies(seed5, 0.05, c)[0] == [12.66, 13.1, 35.82, 52.31, 107.54]
+    seed3 = _frfs({1: [15.55], 2: [8.98, 31.48], 3: [9.33, 31.66, 62.56], 4: [139.19],
+                   5: [9.16, 31.66, 62.85]})
+    jf = initial.joint_frequencies(seed3, coupled=c)
+    assert np.allclose(jf.f_Z[:5], [15.55, 8.98, 31.66, 139.19, 62.85])
+    assert initial.measured_frequencies(seed3, 0.05, c)[0] == [8.98, 15.55, 31.48, 62.56, 139.19]
