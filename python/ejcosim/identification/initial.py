@@ -68,24 +68,51 @@ class JointFrequencies:
     source: list[str] = field(default_factory=list)
 
 
-def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05) -> JointFrequencies:
+#: Two joints are coupled at the step-1 posture where |M_ij| / sqrt(M_ii M_jj) of the rigid
+#: model's inertia (link and motors) reaches this (nominal and variants: ≥ 0.26 within the
+#: in-plane joints 2, 3, 5, ≤ 0.03 elsewhere).
+COUPLING = 0.1
+
+
+def coupled_joints(m: np.ndarray, threshold: float = COUPLING) -> np.ndarray:
+    """Which joints share modes (6 × 6 booleans, transitively closed) for the inertia ``m`` (kg m²,
+    at the step-1 posture): the modes of uncoupled groups (joint 1 about the vertical; the wrist's
+    roll joints) never show in each other's FRFs, so a zero of one is not the other's."""
+    d = np.sqrt(np.abs(np.diag(m)))
+    c = np.abs(m) / np.outer(d, d) >= threshold
+    for k in range(NJ):  # transitive closure (Warshall)
+        c = c | (c[:, [k]] & c[[k], :])
+    return c
+
+
+def _is_known(z: float, j: int, known: list[tuple[float, int]], tol: float,
+              coupled: np.ndarray | None) -> bool:
+    """Whether the zero z in joint j's FRF is within ``tol`` of one already listed from a joint
+    coupled to j (any joint if ``coupled`` is None)."""
+    return any(abs(z / k - 1) <= tol and (coupled is None or coupled[j - 1, i - 1]) for k, i in known)
+
+
+def joint_frequencies(frfs: dict[int, FRFResult], tol: float = 0.05,
+                      coupled: np.ndarray | None = None) -> JointFrequencies:
     """Each joint's own f_Z (and f_P for joints 1, 2) from the step-1 results (1-based keys).
 
     Joints are taken in order; an anti-resonance within ``tol`` (relative) of one already
-    attributed to an earlier joint tested at the same posture is that joint's (the zeros are the
-    braked link system's modes, common to every FRF at one posture), so joint i's own is the lowest
-    remaining one; NaN where there is none."""
+    attributed to an earlier joint tested at the same posture and coupled to it there
+    (``coupled``, :func:`coupled_joints`; None: all) is that joint's (the zeros are the braked
+    link system's modes at a posture, common to the FRFs of the joints that move in them), so
+    joint i's own is the lowest remaining one; NaN where there is none. Without the coupling,
+    seed 5's joint 2 took its own 12.7 Hz for joint 1's 13.1 Hz."""
     f_z = np.full(NJ, np.nan)
     f_p = np.full(NJ, np.nan)
     src: list[str] = []
-    known: dict[tuple[float, ...], list[float]] = {}
+    known: dict[tuple[float, ...], list[tuple[float, int]]] = {}
     for j in range(1, NJ + 1):
         r = frfs.get(j)
         kn = known.setdefault(_key(r.q) if r is not None and r.q is not None else (), [])
-        zs = [] if r is None else [z for z in r.f_Z if all(abs(z / k - 1) > tol for k in kn)]
+        zs = [] if r is None else [z for z in r.f_Z if not _is_known(z, j, kn, tol, coupled)]
         if zs:
             f_z[j - 1] = zs[0]
-            kn.append(zs[0])
+            kn.append((zs[0], j))
             # the resonance above it: the lowest peak above the anti-resonance
             ps = [p for p in (r.f_P if r else []) if p > zs[0]]
             if ps:
@@ -106,6 +133,9 @@ class InitialResult:
     J_M: np.ndarray  #: motor inertia m_M/n_G² (kg m²)
     J_L: np.ndarray  #: link inertia M_ii − J_M (kg m²)
     freqs: JointFrequencies
+    #: :func:`coupled_joints` of the rigid model, each pair at the posture where both were tested
+    #: (False for joints tested at different postures)
+    coupled: np.ndarray | None = None
 
 
 def initial_parameters(
@@ -121,12 +151,18 @@ def initial_parameters(
     not record its own; ``k_G_given`` (N m/rad, 6): the drive's gear stiffnesses, used only for
     joints whose anti-resonance step 1 did not see."""
     n_G = np.asarray(n_G, float)
-    fr = joint_frequencies(frfs)
     pi = link_parameters(rigid)
     ia = np.array([0.0, 0.0] + [rigid.value[f"IA{i}"] for i in range(3, 7)])
     pv = np.array([pi[k] for k in ALL_BASE_NAMES])
     mass = symbolic.functions()["mass"]
     m_ii = np.array([np.asarray(mass(test_posture(frfs, j + 1, q), pv))[j, j] for j in range(NJ)]) + ia
+    # the coupling of each posture group at its posture; none between joints tested apart
+    coupled = np.zeros((NJ, NJ), bool)
+    for qg, js in posture_groups(frfs, q):
+        cg = coupled_joints(np.asarray(mass(qg, pv)) + np.diag(ia))
+        ix = np.array(js) - 1
+        coupled[np.ix_(ix, ix)] = cg[np.ix_(ix, ix)]
+    fr = joint_frequencies(frfs, coupled=coupled)
     wz = 2 * np.pi * fr.f_Z
     j_m = ia.copy()
     pi_link = dict(pi)
@@ -172,7 +208,7 @@ def initial_parameters(
         "resonances (step 1) and the rigid model (step 2)",
         author="ejcosim.identification",
     )
-    return InitialResult(p, m_ii, j_m, j_l, fr)
+    return InitialResult(p, m_ii, j_m, j_l, fr, coupled)
 
 
 def gravity_check(p: PlantParameters, q: np.ndarray) -> np.ndarray:
@@ -184,17 +220,18 @@ def gravity_check(p: PlantParameters, q: np.ndarray) -> np.ndarray:
 
 
 def measured_frequencies(
-    frfs: dict[int, FRFResult], tol: float = 0.03
+    frfs: dict[int, FRFResult], tol: float = 0.03, coupled: np.ndarray | None = None
 ) -> tuple[list[float], dict[int, list[float]]]:
     """All distinct anti-resonances of the step-1 FRFs (the braked link system's modes, shared by
-    every joint tested at one posture; within ``tol`` they are one) and each joint's resonances
-    (Hz). Pass the FRFs of one posture group (:func:`posture_groups`)."""
-    zeros: list[float] = []
+    the joints tested at one posture that move in them; within ``tol`` of one in a coupled joint's
+    FRF they are one, see :func:`joint_frequencies`) and each joint's resonances (Hz). Pass the
+    FRFs of one posture group (:func:`posture_groups`)."""
+    known: list[tuple[float, int]] = []
     for j in sorted(frfs):
         for z in frfs[j].f_Z:
-            if all(abs(z / k - 1) > tol for k in zeros):
-                zeros.append(z)
-    return sorted(zeros), {j: list(frfs[j].f_P) for j in sorted(frfs)}
+            if not _is_known(z, j, known, tol, coupled):
+                known.append((z, j))
+    return sorted(z for z, _ in known), {j: list(frfs[j].f_P) for j in sorted(frfs)}
 
 
 def _model_frequencies(
@@ -213,6 +250,10 @@ def _model_frequencies(
     return zeros, poles
 
 
+#: The refinement tries the softer starts only while a frequency is off by more than this (log).
+SOFTER_STARTS_ABOVE = 0.03
+
+
 @dataclass
 class Refinement:
     """The frequency refinement of step 3: the set, the frequencies it matches, the residuals."""
@@ -223,12 +264,13 @@ class Refinement:
 
 
 def refine_frequencies(
-    init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined"
+    init: InitialResult, frfs: dict[int, FRFResult], q: np.ndarray, name: str = "identified_initial_refined",
+    prior: float = 0.0,
 ) -> Refinement:
     """An extension of step 3 (not in the paper): k_G (6) and the motor inertias m_M1, m_M2 fitted
     so that the undamped linearisation of the full 6-DOF elastic model at each step-1 posture
     (:func:`ejcosim.model.resonances.system_matrices`, with step 2's link inertia) has every
-    anti-resonance and resonance step 1 found there, each paired with the nearest model frequency
+    anti-resonance and resonance step 1 found there, each paired one to one with a model frequency
     (``q``: the posture of a joint whose FRF does not record its own).
     The two-inertia formulas treat each joint alone; the anti-resonances f_Z3 and f_Z5 are in fact
     coupled modes of several links, which puts their k_G far off (×2–3) — a poor start for step 4.
@@ -236,12 +278,21 @@ def refine_frequencies(
     import scipy.optimize as so
 
     p0 = init.params
+    # with the coupling known, the readings of one mode in several FRFs (up to 4 % apart: seed
+    # 3's 8.98, 9.16 and 9.33 Hz) are one mode, and joint 1's 13.1 Hz beside the in-plane 12.7 Hz
+    # (seed 5) stays two
     # per posture group: its posture, distinct anti-resonances, the joints with resonances
     groups = []
     for qg, js in posture_groups(frfs, q):
-        zs, ps = measured_frequencies({j: frfs[j] for j in js})
+        sub = {j: frfs[j] for j in js}
+        zs, ps = (measured_frequencies(sub) if init.coupled is None
+                  else measured_frequencies(sub, 0.05, init.coupled))
         groups.append((qg, zs, {j: ps[j] for j in js if ps[j]}))
-    seen = [j for j in range(1, NJ + 1) if init.freqs.source[j - 1].startswith("step 1")]
+    # every joint whose FRF shows a mode takes part (the zeros are coupled modes of several
+    # joints: a joint whose own anti-resonance lies within 5 % of another joint's, as joint 5's
+    # lowest beside joint 1's, is "unseen" by the two-inertia formulas, yet its k_G shapes them)
+    seen = [j for j in range(1, NJ + 1)
+            if init.freqs.source[j - 1].startswith("step 1") or (j in frfs and (frfs[j].f_Z or frfs[j].f_P))]
     free_k = [j - 1 for j in seen]
 
     def unpack(x: np.ndarray) -> PlantParameters:
@@ -272,36 +323,50 @@ def refine_frequencies(
 
     n_res = sum(len(zs) + sum(len(v) for v in ps.values()) for _, zs, ps in groups)
 
+    def paired(measured: list[float], model: np.ndarray) -> np.ndarray:
+        """The model frequency paired with each measured one: one to one (no two measured
+        frequencies on the same model mode), least total |log| mismatch."""
+        cost = np.abs(np.log(np.abs(model)[None, :] / np.asarray(measured)[:, None]))
+        rows, cols = so.linear_sum_assignment(cost)
+        out = np.empty(len(measured))
+        out[rows] = model[cols]
+        return out
+
     def residual(x: np.ndarray) -> np.ndarray:
         r = []
         for qg, zeros, poles in groups:
             try:
                 mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
             except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
-                return np.full(n_res, 10.0)
-            r += [
-                np.min(np.abs(np.log(np.abs(mz) / f)))
-                * np.sign(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))] - f)
-                for f in zeros
-            ]
-            for j in sorted(poles):
-                for f in poles[j]:
-                    k = int(np.argmin(np.abs(np.log(np.abs(mp[j]) / f))))
-                    r.append(np.log(abs(mp[j][k]) / f))
-        return np.array(r)
+                return np.full(n_res + len(x), 10.0)
+            if zeros:
+                r.append(np.log(np.abs(paired(zeros, mz)) / zeros))
+            r += [np.log(np.abs(paired(poles[j], mp[j])) / poles[j]) for j in sorted(poles)]
+        return np.concatenate(r + [prior * x])
 
     def table(x: np.ndarray) -> list[float]:
-        vals = []
+        vals: list[float] = []
         for qg, zeros, poles in groups:
             mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
-            vals += [float(mz[np.argmin(np.abs(np.log(np.abs(mz) / f)))]) for f in zeros]
+            vals += [float(v) for v in paired(zeros, mz)] if zeros else []
             for j in sorted(poles):
-                vals += [float(mp[j][np.argmin(np.abs(np.log(np.abs(mp[j]) / f)))]) for f in poles[j]]
+                vals += [float(v) for v in paired(poles[j], mp[j])]
         return vals
 
     x0 = np.zeros(len(free_k) + 2)
     before = table(x0)
-    sol = so.least_squares(residual, x0, method="lm", x_scale=1.0, diff_step=1e-4, max_nfev=400)
+    # starts: step 3's values, and the coupled joints (3-6) softer by 2, 4, 8: their two-inertia
+    # k_G are 2-7x too stiff, from where the pairing of modes can lock onto the wrong ones
+    soft = np.array([float(j >= 3) for j in seen] + [0.0, 0.0])
+    sol = None
+    for f in (1.0, 0.5, 0.25, 0.125):
+        s = so.least_squares(residual, x0 + np.log(f) * soft, method="lm", x_scale=1.0, diff_step=1e-4,
+                             max_nfev=400)
+        if sol is None or s.cost < sol.cost - 1e-12:
+            sol = s
+        if np.max(np.abs(sol.fun[:n_res])) <= SOFTER_STARTS_ABOVE:  # every frequency matched
+            break
+    assert sol is not None
     after = table(sol.x)
     labels = []
     for qg, zeros, poles in groups:

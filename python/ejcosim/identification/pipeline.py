@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..model.resonances import ID_POSTURE
 from . import acquire, elastic, excitation, frf, initial, rigid
@@ -59,7 +60,9 @@ class Config:
     exc_starts: int = 1
     exc_maxiter: int = 100
     rigid_cutoff: float = 5.0
-    v_min: float = 0.1
+    #: step 2 leaves out joint i's equation where |q̇_i| < v_min max|q̇_i| (stiction at the reversals);
+    #: 0.25 rather than 0.1: friction 0.4-1.3 % instead of 1.5-4.6 % on nominal and seeds 1, 3, 5
+    v_min: float = 0.25
     deflection: bool = True  #: step 2 pass b (gear-deflection correction)
     # step 3
     refine: bool = True  #: frequency refinement of step 3 (start of step 4)
@@ -139,6 +142,14 @@ def acquire_logs(
     cfg: Config, progress: Callable[[str], None] | None = None, timings: dict[str, float] | None = None
 ) -> tuple[dict[str, Log], excitation.Design]:
     """Run every experiment on the FMU (the excitation design included); returns the logs."""
+    with threadpool_limits(1):
+        return _acquire_logs(cfg, progress, timings)
+
+
+def _acquire_logs(
+    cfg: Config, progress: Callable[[str], None] | None, timings: dict[str, float] | None
+) -> tuple[dict[str, Log], excitation.Design]:
+    """:func:`acquire_logs` itself."""
     say = _say(progress)
     tm = timings if timings is not None else {}
     drive = cfg.drive or acquire.Drive.paper()
@@ -217,6 +228,16 @@ def _consistent(init: initial.InitialResult, qs: list[np.ndarray], say: Callable
     return dc_replace(init, params=elastic.with_p(p, pv, p.name, p.description))
 
 
+#: Step 2's pass b is kept only if its relative torque residual is at most this times pass a's
+#: (the correction needs step 3's first k_G, m_M; a wrong one makes the fit worse, not better).
+PASS_B_MAX_RESIDUAL = 1.5
+
+
+def _relative_residual(rr: rigid.RigidResult) -> float:
+    """RMS over the joints of each joint's residual RMS over its torque RMS (1)."""
+    return float(np.sqrt(np.mean((rr.residual_rms / rr.tau_rms) ** 2)))
+
+
 def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.ndarray,
                say: Callable[[str], None], tm: dict[str, float]) -> tuple:
     """Step 2 pass a, step 3, step 2 pass b (gear-deflection correction), step 3 again; returns
@@ -246,9 +267,15 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
         )
         samples_b = rigid.process(exc, cutoff=cfg.rigid_cutoff, deflection=d)
         rigid_b = rigid.identify_rigid(samples_b, rigid.RIGID_NAMES, v_min=cfg.v_min)
-        rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+        fit_a, fit_b = _relative_residual(rigid_a), _relative_residual(rigid_b)
+        if fit_b <= PASS_B_MAX_RESIDUAL * fit_a:
+            rigid_b37 = rigid.identify_rigid(samples_b, rigid.PAPER_NAMES, v_min=cfg.v_min, crosscheck=False)
+            say("step 2: pass b with the gear-deflection correction from step 3's k_G")
+        else:  # step 3's first k_G, m_M made the correction worse than none: keep pass a
+            say(f"step 2: pass b (gear-deflection correction) fits worse than pass a (relative torque "
+                f"residual {fit_b:.3g} against {fit_a:.3g}): pass a kept")
+            rigid_b = rigid_a
         tm["step2"] += time.perf_counter() - t
-        say("step 2: pass b with the gear-deflection correction from step 3's k_G")
     t = time.perf_counter()
     k_drive = np.asarray(drive.k_G)
     init_b = _consistent(initial.initial_parameters(frfs, rigid_b, n_g, e, q1, k_drive), qs, say)
@@ -264,8 +291,14 @@ def run(
     progress: Callable[[str], None] | None = None,
     logs: dict[str, Log] | None = None,
 ) -> Result:
-    """The whole pipeline (see the module docstring)."""
-    cfg = cfg or Config()
+    """The whole pipeline (see the module docstring), on one BLAS thread (so that the figures do
+    not depend on the machine's thread count; step 4 has its own worker processes)."""
+    with threadpool_limits(1):
+        return _run(cfg or Config(), progress, logs)
+
+
+def _run(cfg: Config, progress: Callable[[str], None] | None, logs: dict[str, Log] | None) -> Result:
+    """:func:`run` itself."""
     say = _say(progress)
     tm: dict[str, float] = {}
     t_all = time.perf_counter()
