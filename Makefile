@@ -133,7 +133,7 @@ test-fast: fmus lint
 bench: fmus ssp
 	$(PY) -m ejcosim.bench
 	$(PY) -m ejcosim.ssp.bench
-	$(PY) -m ejcosim.sweep.bench
+	$(PY) -m ejcosim.sweep.bench --repeat 3
 
 # one .ssp per experiment from ssp/*.ssd and ssp/parameters/*.ssv, schema- and FMU-checked
 # (regenerate the sources from the FMUs with: python -m ejcosim.ssp.build generate)
