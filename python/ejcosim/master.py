@@ -74,6 +74,13 @@ def _double_p(address: int) -> Any:
     return ctypes.cast(address, _DOUBLE_P)
 
 
+def _flush(flush: list[tuple[np.ndarray, int, int, int]], data: np.ndarray, k0: int, k1: int) -> None:
+    """The history rows of steps k0 … k1 − 1 into the result ``data`` (both loops; ``flush`` as
+    :meth:`Master._plan` returns it: buffer, its column, result column, row shift)."""
+    for buf, off, col, shift in flush:
+        data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
+
+
 def communication_points(clock: str, t0: float, h: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
     """The communication points t_0 … t_n (s) and the n steps passed with them (s) under ``clock``
     (:data:`CLOCKS`): ``"float"`` t_k = t0 + k·h, step h; ``"ns"`` t_k = (t0_ns + k·h_ns)/1e9, step
@@ -482,8 +489,7 @@ class Master:
                         raise _call_error(c, "fmi2GetReal", t_list[k + 1])
                 if (k + 1) % tick == 0:
                     ticked(k + 1)
-            for buf, off, col, shift in flush:  # rows of this chunk into the result
-                data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
+            _flush(flush, data, k0, k1)
 
     def _loop_compiled(self, lib: Any, ordered: list[_Component], pos: dict[str, int],
                        plan: list[tuple[Any, ...]], flush: list[tuple[np.ndarray, int, int, int]],
@@ -523,13 +529,12 @@ class Master:
             while k < k1:
                 ke = min(k1, (k // tick + 1) * tick)
                 if run(p_plan, k0, k, ke, p_state):
-                    kf = state.k + (state.call == 4)  # a recorder reads the outputs at t_{k+1}
+                    kf = state.k + (state.call == _cloop.RECORD)  # a recorder reads the outputs at t_{k+1}
                     raise _call_error(ordered[state.comp], _cloop.CALLS[state.call], float(times[kf]))
                 k = ke
                 if k % tick == 0:
                     ticked(k)
-            for buf, off, col, shift in flush:  # rows of this chunk into the result
-                data[k0 + shift:k1 + shift, col] = buf[:k1 - k0, off]
+            _flush(flush, data, k0, k1)
         del keep, cc, rr, ee, t_arr, h_arr
 
     def _plan(self, ordered: list[_Component], pos: dict[str, int], jacobi: bool,

@@ -17,7 +17,7 @@ from pathlib import Path
 from .. import cbuild
 from ..errors import EjcosimError
 
-__all__ = ["CALLS", "Comp", "Event", "Group", "LoopUnavailable", "Plan", "Recorder", "State",
+__all__ = ["CALLS", "RECORD", "Comp", "Event", "Group", "LoopUnavailable", "Plan", "Recorder", "State",
            "library", "source_path"]
 
 #: Version of the structures, as ``EJL_ABI`` in the C source.
@@ -26,6 +26,8 @@ ABI = 1
 FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 #: The FMI call names of the C call codes EJL_GET … EJL_RECORD, as the Python loop names them.
 CALLS = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep", "fmi2SetReal (stimulus)", "fmi2GetReal")
+#: The call code EJL_RECORD: a recorder's fmi2GetReal, which reads the outputs at t_{k+1}.
+RECORD = 4
 
 _P = ctypes.c_void_p  # every pointer field: an address (the buffers are kept alive by the caller)
 
