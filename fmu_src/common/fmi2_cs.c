@@ -202,6 +202,28 @@ static inline fmi2Status get_values(FMUInstance *inst, const char *func, FMUType
     return s;
 }
 
+/** Value i of a set call's array as the double its range is checked on (a Boolean as 0 or 1). */
+static inline double set_value(FMUType type, const void *value, size_t i)
+{
+    const double x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
+    return type == FMU_Boolean ? (double)(x != 0.0) : x;
+}
+
+/** Stores the nvr values of a set call, all already checked, into the model block `model` at the
+ *  offsets of their slots (a Boolean as 0 or 1), and marks the outputs dirty. */
+static inline void store_values(FMUInstance *inst, char *model, const FMUSlot *slot, FMUType type,
+                                const fmi2ValueReference vr[], size_t nvr, const void *value)
+{
+    size_t i;
+    for (i = 0; i < nvr; i++) {
+        char *p = model + slot[vr[i]].offset;
+        if (type == FMU_Real) *(double *)p = ((const double *)value)[i];
+        else if (type == FMU_Boolean) *(int *)p = ((const int *)value)[i] != 0;
+        else *(int *)p = ((const int *)value)[i];
+    }
+    if (nvr > 0) inst->dirty = 1;
+}
+
 /** Shared body of fmi2SetReal/Integer/Boolean; all values are checked before any is stored. */
 static inline fmi2Status set_values(FMUInstance *inst, const char *func, FMUType type, const fmi2ValueReference vr[],
                                     size_t nvr, const void *value)
@@ -212,22 +234,13 @@ static inline fmi2Status set_values(FMUInstance *inst, const char *func, FMUType
     if (nvr > 0 && (!vr || !value)) return fmu_error(inst, "%s: NULL array argument", func);
     for (i = 0; i < nvr; i++) {
         const FMUSlot *sl = slot_of(inst, vr[i], type);
-        const FMUVariable *var;
         double x;
         if (!sl) return bad_reference(inst, func, vr[i], type);
         if (!(sl->flags & need)) return not_settable(inst, func, vr[i]);
-        var = &inst->info->vars[sl->row];
-        x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
-        if (type == FMU_Boolean) x = x != 0.0;
-        if (!(x >= var->min && x <= var->max && isfinite(x))) return bad_value(inst, vr[i], x);
+        x = set_value(type, value, i);
+        if (!(x >= sl->min && x <= sl->max && isfinite(x))) return bad_value(inst, vr[i], x);
     }
-    for (i = 0; i < nvr; i++) {
-        char *p = (char *)inst->model + inst->slot[vr[i]].offset;
-        if (type == FMU_Real) *(double *)p = ((const double *)value)[i];
-        else if (type == FMU_Boolean) *(int *)p = ((const int *)value)[i] != 0;
-        else *(int *)p = ((const int *)value)[i];
-    }
-    if (nvr > 0) inst->dirty = 1;
+    store_values(inst, (char *)inst->model, inst->slot, type, vr, nvr, value);
     return fmi2OK;
 }
 
@@ -292,17 +305,10 @@ static inline int set_fast(fmi2Component c, FMUType type, const fmi2ValueReferen
         if (r >= n) return 0;
         sl = &slot[r];
         if (sl->type != (unsigned char)type || !(sl->flags & need)) return 0;
-        x = type == FMU_Real ? ((const double *)value)[i] : (double)((const int *)value)[i];
-        if (type == FMU_Boolean) x = x != 0.0;
+        x = set_value(type, value, i);
         if (!(x >= sl->min && x <= sl->max && isfinite(x))) return 0;
     }
-    for (i = 0; i < nvr; i++) {
-        char *p = model + slot[vr[i]].offset;
-        if (type == FMU_Real) *(double *)p = ((const double *)value)[i];
-        else if (type == FMU_Boolean) *(int *)p = ((const int *)value)[i] != 0;
-        else *(int *)p = ((const int *)value)[i];
-    }
-    if (nvr > 0) inst->dirty = 1;
+    store_values(inst, model, slot, type, vr, nvr, value);
     return 1;
 }
 
