@@ -22,11 +22,12 @@ RNEA being linear in them — and is cross-checked against pinocchio's joint-tor
 (:func:`pinocchio_regressor`).
 
 Data processing (:func:`process`): q = n_G θ_M and τ = e u / n_G at the control period, both
-through the same zero-phase Butterworth low-pass (``cutoff``, below the first resonance);
-q̇, q̈ by central differences of the filtered q; then resampled every ``resample`` s (25 ms) after
-dropping ``trim`` s at both ends (filter transients). Estimation: ordinary least squares, then
-weighted by the residual standard deviation of each joint (Gautier's WLS), with the parameters'
-standard deviations from the weighted covariance.
+through the same zero-phase Butterworth low-pass (``q_cutoff``, below the first resonance); q̇,
+q̈ by central differences of the filtered q; the regressor of the filtered q and the filtered τ
+decimated to 1 ms, both through the same second low-pass (``cutoff``), then resampled every
+``resample`` s (25 ms) after dropping ``trim`` s at both ends (filter transients).
+Estimation: ordinary least squares, then weighted by the residual standard deviation of each
+joint (Gautier's WLS), with the parameters' standard deviations from the weighted covariance.
 """
 
 from __future__ import annotations
@@ -61,6 +62,8 @@ _NPI = len(ALL_BASE_NAMES)
 #: Low-pass (Hz) of the deflection estimate τ_G / k_G: its slow part (gravity sag, inertia torques
 #: of the excitation) matters; its fast part (stiction at the reversals) is mostly estimation error.
 DEFLECTION_CUTOFF = 2.0
+#: Joints (0-based) whose motor inertia IA is inside a link base parameter (ZZR1, ZZR2).
+MERGED_IA = [0, 1]
 
 
 def unit(name: str) -> str:
@@ -209,19 +212,27 @@ def process(
 ) -> Samples:
     """Filter, differentiate and resample an excitation log.
 
-    q = n_G θ_M through a zero-phase Butterworth low-pass at ``q_cutoff`` Hz (below the first
-    resonance) and differentiated by central differences; the regressor W(q, q̇, q̈) and the
-    torque τ = e u / n_G at ``inner`` s, both through the same zero-phase decimation low-pass at
-    ``cutoff`` Hz (filtering W, not q, keeps the sgn(q̇) columns consistent with the smoothed
-    Coulomb steps in τ), then sampled every ``resample`` s from ``t_from`` (default: the end of
-    the fade-in) to the end, ``trim`` s of filter transients dropped at both ends.
+    q = n_G θ_M and the torque τ = e u / n_G through the same zero-phase Butterworth low-pass at
+    ``q_cutoff`` Hz (below the first resonance), q differentiated by central differences; the
+    regressor W(q, q̇, q̈) and τ at ``inner`` s, both through the same zero-phase decimation
+    low-pass at ``cutoff`` Hz (filtering W, not q, keeps the sgn(q̇) columns consistent with the
+    smoothed Coulomb steps in τ), then sampled every ``resample`` s from ``t_from`` (default: the
+    end of the fade-in) to the end, ``trim`` s of filter transients dropped at both ends.
+
+    τ passes the ``q_cutoff`` low-pass before the decimation, as q does: the command holds the
+    servo's response to the gear modes and to the encoder steps up to the control rate's Nyquist
+    frequency, which decimating to ``inner`` would fold into the band; and the inertia columns
+    then see the same filter as the torque they explain.
 
     ``deflection`` (an extension of the paper's step 2, used in a second pass once step 3 has
     estimated k_G): the link angles are taken as θ_L = n_G θ_M − τ_G / k_G with the gear torque
     τ_G = τ − IA q̈ − (d_M/n_G²) q̇ − FS sgn(q̇) from the motor equation (1); the link base
-    parameters' columns are evaluated at θ_L, the motor ones (IA, FV, FS) at n_G θ_M. Without
-    it the gear deflection under the gravity and inertia torques (~1–2 mrad) biases the inertial
-    parameters of joints 2 and 3 by a few per cent."""
+    parameters' columns are evaluated at θ_L, the motor ones (IA, FV, FS) at n_G θ_M. ZZR1 and
+    ZZR2 contain the motor inertias IA1, IA2, whose torque IA q̈ = IA (θ̈_L + δ̈) with δ = n_G θ_M
+    − θ_L: their IA δ̈ is taken off τ in rows 1 and 2, with step 3's IA. Without the correction
+    the gear deflection under the gravity and inertia torques (~1–2 mrad) biases the inertial
+    parameters of joints 2 and 3 by a few per cent; without the IA δ̈ term, a soft joint 2 (a
+    variant with k_G2 at 0.65 of the nominal) biases MX2 by 6 %."""
     n_g = np.asarray(log.meta["n_G"], float)
     e = np.asarray(log.meta["e"], float)
     dt = log.Ts
@@ -234,19 +245,23 @@ def process(
     m = max(int(round(inner / dt)), 1)
     k1 = np.arange(0, len(q), m)
     w = regressor(qf[k1], qd[k1], qdd[k1]).reshape(len(k1), NJ, len(RIGID_NAMES))
+    tq = sig.filtfilt(b, a, tau, axis=0)
     if deflection is not None:
         d = deflection
-        tq = sig.filtfilt(b, a, tau, axis=0)
         tau_g = tq - d.IA * qdd - d.DM * qd - d.FS * np.tanh(qd / 1e-3)
         bd, ad = sig.butter(order, DEFLECTION_CUTOFF, fs=1 / dt)
         defl = sig.filtfilt(bd, ad, tau_g, axis=0) / d.k_G
         ddefl = np.gradient(defl, dt, axis=0)
-        ql, qld, qldd = qf - defl, qd - ddefl, qdd - np.gradient(ddefl, dt, axis=0)
+        dddefl = np.gradient(ddefl, dt, axis=0)
+        ql, qld, qldd = qf - defl, qd - ddefl, qdd - dddefl
         wl = regressor(ql[k1], qld[k1], qldd[k1]).reshape(len(k1), NJ, len(RIGID_NAMES))
         w[:, :, :_NPI] = wl[:, :, :_NPI]
+        # ZZR1 and ZZR2 hold the motor inertias IA1, IA2 (same columns), which the link columns
+        # now apply to θ̈_L: the motors' torque IA q̈ = IA θ̈_L + IA δ̈ needs the IA δ̈ part back.
+        tq[:, MERGED_IA] -= d.IA[MERGED_IA] * dddefl[:, MERGED_IA]
     b, a = sig.butter(order, cutoff, fs=1 / (m * dt))
     wf = sig.filtfilt(b, a, w, axis=0)
-    tf = sig.filtfilt(b, a, tau[k1], axis=0)
+    tf = sig.filtfilt(b, a, tq[k1], axis=0)
     t = log.t[k1]
     if t_from is None:
         t_from = float(log.meta.get("t_start", 0.0)) + float(log.meta.get("ramp", 0.0))
