@@ -155,6 +155,64 @@ def test_regressor_matches_pinocchio_and_the_truth() -> None:
     assert np.max(np.abs(w @ th - tau.reshape(-1))) <= 1e-10 * np.max(np.abs(tau))
 
 
+def _elastic_log(p, soft: float, f0: float = 0.25, periods: int = 3, ts: float = 0.00025, seed: int = 3):
+    """A log of a robot obeying eqs. (1)-(2) exactly, with the gear stiffness ``soft`` × k_G, no
+    gear damping (the deflection δ = τ_G / k_G is static) and no Coulomb friction (whose reversals
+    are outside the deflection correction), driven along a 5-harmonic excitation of ``f0`` Hz;
+    returns the log and the deflection data of that robot."""
+    from ejcosim.identification.excitation import Design
+    from ejcosim.model.pinocchio_reference import PinocchioArm
+
+    rng = np.random.default_rng(seed)
+    amp = np.array([0.1, 0.1, 0.1, 0.17, 0.17, 0.27])[:, None] / np.arange(1, 6)
+    d = Design(rng.uniform(-1, 1, (6, 5)) * amp, rng.uniform(-1, 1, (6, 5)) * amp, f0, 2.0,
+               np.asarray(ID_POSTURE, float), 0.0, 0.0)
+    t = np.arange(0.0, d.ramp + periods / f0 + 0.1, ts)
+    ql, qld, qldd = d.trajectory(t)
+    arm = PinocchioArm(p.pi_vector())
+    n, k_g = p.array("n_G"), soft * p.array("k_G")
+    tau_g = np.array([arm.rnea(ql[i], qld[i], qldd[i]) for i in range(len(t))]) + p.array("d_L") * qld
+    q = ql + tau_g / k_g  # motor angle on the link side, n_G θ_M = θ_L + δ
+    qd = np.gradient(q, ts, axis=0)
+    ia, dm = p.array("m_M") / n**2, p.array("d_M") / n**2
+    tau = tau_g + ia * np.gradient(qd, ts, axis=0) + dm * qd  # eq. (1) divided by n_G
+    meta = {"kind": "excitation", "n_G": list(n), "e": list(p.array("e")), "t_start": 0.0, "ramp": d.ramp}
+    log = data.Log(ts, {"u": tau * n / p.array("e"), "theta_M": q / n}, meta)
+    return log, rigid.Deflection(k_g, ia, dm, np.zeros(6))
+
+
+def _truth_residual(s: rigid.Samples, theta: np.ndarray) -> np.ndarray:
+    """Per joint: RMS of τ − W θ over the RMS torque, on the equations step 2 keeps (v_min 0.25)."""
+    r = s.tau - (s.w @ theta).reshape(len(s.t), 6)
+    keep = np.abs(s.qd) >= 0.25 * np.abs(s.qd).max(0)
+    rms = np.array([np.sqrt(np.mean(r[keep[:, j], j] ** 2)) for j in range(6)])
+    return rms / np.sqrt(np.mean(s.tau**2, 0))
+
+
+def test_step2_deflection_correction_is_exact_on_an_elastic_robot() -> None:
+    """Pass b's equations hold with the true parameters on the data of an elastic robot (a quarter
+    of the nominal gear stiffness): the link columns at θ_L, IA1 and IA2 (inside ZZR1, ZZR2) and
+    d_M/n_G² (inside FV) acting on the motor, d_L on the link. Pass a, rigid, does not."""
+    log, dfl = _elastic_log(TRUTH, soft=0.25)
+    th = np.array([0.0 if n.startswith("FS") else rigid.truth(TRUTH)[n] for n in rigid.RIGID_NAMES])
+    res_a = _truth_residual(rigid.process(log), th)
+    res_b = _truth_residual(rigid.process(log, deflection=dfl), th)
+    print("\ntruth residual, pass a", *(f"{x:.1e}" for x in res_a), "pass b", *(f"{x:.1e}" for x in res_b))
+    assert res_a.max() > 1e-2  # the deflection matters at this stiffness
+    assert res_b.max() < 1e-3
+
+
+def test_step2_torque_is_low_passed_before_its_decimation() -> None:
+    """A ripple on the command near a multiple of the 1 ms decimation rate (998 Hz: it would fold
+    to 2 Hz, inside the band) leaves step 2's samples as they are."""
+    log, _ = _elastic_log(TRUTH, soft=1e6, periods=1)
+    t = log.t[:, None]
+    u = log["u"] + 0.05 * np.abs(log["u"]).max(0) * np.sin(2 * np.pi * 998.0 * t)
+    rippled = data.Log(log.Ts, {"u": u, "theta_M": log["theta_M"]}, log.meta)
+    a, b = rigid.process(log), rigid.process(rippled)
+    assert np.max(np.abs(b.tau - a.tau) / np.abs(a.tau).max(0)) < 1e-4
+
+
 @pytest.mark.slow
 def test_excitation_design_respects_its_limits(logs_dir) -> None:
     from ejcosim.model.geometry import JOINT_LIMITS, forward_kinematics

@@ -64,6 +64,8 @@ _NPI = len(ALL_BASE_NAMES)
 DEFLECTION_CUTOFF = 2.0
 #: Joints (0-based) whose motor inertia IA is inside a link base parameter (ZZR1, ZZR2).
 MERGED_IA = [0, 1]
+#: Columns of FV1…FV6 in :data:`RIGID_NAMES`.
+_FV = slice(_NPI + NJ - 2, _NPI + 2 * NJ - 2)
 
 
 def unit(name: str) -> str:
@@ -259,6 +261,10 @@ def process(
         # ZZR1 and ZZR2 hold the motor inertias IA1, IA2 (same columns), which the link columns
         # now apply to θ̈_L: the motors' torque IA q̈ = IA θ̈_L + IA δ̈ needs the IA δ̈ part back.
         tq[:, MERGED_IA] -= d.IA[MERGED_IA] * dddefl[:, MERGED_IA]
+        # FV = d_L + d_M/n_G²: d_L acts on θ̇_L, d_M on q̇ = θ̇_L + δ̇. FV's columns at θ̇_L, and the
+        # motors' (d_M/n_G²) δ̇ off τ.
+        w[:, :, _FV] = wl[:, :, _FV]
+        tq -= d.DM * ddefl
     b, a = sig.butter(order, cutoff, fs=1 / (m * dt))
     wf = sig.filtfilt(b, a, w, axis=0)
     tf = sig.filtfilt(b, a, tq[k1], axis=0)
