@@ -5,9 +5,10 @@ The one compile-and-cache helper of the package: the identification's closed-loo
 (:mod:`ejcosim._loop`) are both built at first use on the user's machine (a user who
 pip-installs the package has a C compiler, not necessarily a checkout or ``make``). A library is
 named ``<prefix>_<key>.so``; ``key`` is a hash of everything the binary depends on, computed by the
-caller, so that a changed source builds a new library and the older ones of the same prefix are
-removed. Compilation writes to a per-process temporary file that is renamed into place, so that
-several processes (sweep workers) may build at once.
+caller, so that a changed source builds a new library. The :data:`KEEP` most recently used
+libraries of a prefix stay cached (several checkouts or versions sharing the cache each keep
+theirs), older ones are removed after a build. Compilation writes to a per-process temporary
+file that is renamed into place, so that several processes (sweep workers) may build at once.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ __all__ = ["CompilerError", "cached_library", "compiler", "library_path"]
 
 #: Serialises builds within one process (another process builds into its own temporary file).
 _LOCK = threading.Lock()
+#: Libraries kept per prefix: the most recently used ones (a use touches the file's time).
+KEEP = 4
 
 
 class CompilerError(EjcosimError, RuntimeError):
@@ -57,6 +60,7 @@ def cached_library(prefix: str, key: str, source: Callable[[], str], flags: Sequ
     lib = library_path(prefix, key)
     with _LOCK:
         if lib.is_file():
+            _touch(lib)
             return lib
         cc = compiler()
         if cc is None:
@@ -76,10 +80,30 @@ def cached_library(prefix: str, key: str, source: Callable[[], str], flags: Sequ
                 raise CompilerError(f"{cc} failed to build {what or prefix} from {c_file} "
                                     f"(exit {r.returncode}): {r.stderr.strip()[-2000:]}")
             os.replace(tmp_lib, lib)
-            for old in lib.parent.glob(f"{prefix}_*.so"):  # libraries of older sources
-                if old != lib:
-                    old.unlink(missing_ok=True)
+            _evict(lib.parent, prefix)
         finally:
             c_file.unlink(missing_ok=True)
             tmp_lib.unlink(missing_ok=True)
     return lib
+
+
+def _touch(lib: Path) -> None:
+    """Mark ``lib`` as used now (its modification time), for :func:`_evict`; a read-only cache
+    is left as it is."""
+    try:
+        os.utime(lib)
+    except OSError:
+        pass
+
+
+def _evict(folder: Path, prefix: str) -> None:
+    """Remove the libraries of ``prefix`` in ``folder`` beyond the :data:`KEEP` most recently used
+    (a process that has one loaded keeps its mapping: removing the file does not unmap it)."""
+    libs = []
+    for f in folder.glob(f"{prefix}_*.so"):
+        try:
+            libs.append((f.stat().st_mtime_ns, f))
+        except OSError:  # removed meanwhile by another process
+            continue
+    for _, f in sorted(libs, reverse=True)[KEEP:]:
+        f.unlink(missing_ok=True)
