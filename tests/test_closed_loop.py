@@ -94,6 +94,12 @@ def test_cli_simulate(tmp_path) -> None:
                         "--csv", str(out)], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 0, p.stderr
     assert out.is_file() and len(out.read_text().splitlines()) == 202
+    py = tmp_path / "sim_python.csv"
+    p = subprocess.run([sys.executable, "-m", "ejcosim", "simulate", "--stop-time", "0.05", "--set",
+                        "MotionController.enable_TVFB=false", "--output", "ElasticJointRobot.p_tip",
+                        "--csv", str(py), "--loop", "python"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    assert py.read_text() == out.read_text()  # the Python loop, bit for bit the compiled one
     p = subprocess.run([sys.executable, "-m", "ejcosim", "simulate", "--stop-time", "0.05", "--set",
                         "MotionController.k_PV=abc", "--csv", str(out)],
                        capture_output=True, text=True, cwd=ROOT)

@@ -234,6 +234,11 @@ def test_cli_simulate_ssp(packed: dict[str, Path], tmp_path: Path, capsys: pytes
     lines = csv.read_text().splitlines()
     assert lines[0] == "time,ElasticJointRobot.p_tip[1],ElasticJointRobot.p_tip[2],ElasticJointRobot.p_tip[3]"
     assert len(lines) == 202
+    py = tmp_path / "python_loop.csv"
+    assert cli_main(["simulate", str(packed["PTP"]), "--stop-time", "0.05", "--csv", str(py),
+                     "--set", "MotionController.enable_TVFB=false", "--loop", "python",
+                     "--output", "ElasticJointRobot.p_tip"]) == 0
+    assert py.read_text().splitlines() == lines  # the Python loop, bit for bit the compiled one
     assert cli_main(["simulate", str(packed["PTP"]), "--stop-time", "0.05", "--csv", str(csv),
                      "--set", "ElasticJointRobot.k_GG=1"]) == 1
     err = capsys.readouterr().err

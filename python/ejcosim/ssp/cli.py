@@ -117,14 +117,14 @@ def simulate(a: argparse.Namespace) -> int:
         from .cosim import run_libcosim
         from .ecos import run_ecos
 
-        if ssv or params or a.algorithm != "gauss-seidel" or a.clock != "float":
+        if ssv or params or a.algorithm != "gauss-seidel" or a.clock != "float" or a.loop != "auto":
             raise SSPError(f"--tool {a.tool} runs the SSP as it is (its own Jacobi fixed-step algorithm "
-                           "and clock): no --ssv, --set, --algorithm or --clock")
+                           "and clock): no --ssv, --set, --algorithm, --clock or --loop")
         result = (run_libcosim if a.tool == "libcosim" else run_ecos)(a.ssp, a.stop_time, outputs)
         a.algorithm = a.tool
     else:
         result = run_ssp(ssp, a.stop_time, ssv=ssv, parameters=params, outputs=outputs,
-                         algorithm=a.algorithm, clock=a.clock, progress=a.progress)
+                         algorithm=a.algorithm, clock=a.clock, progress=a.progress, loop=a.loop)
     a.csv.parent.mkdir(parents=True, exist_ok=True)
     path = write_csv(result, a.csv)
     applied = "".join(f", {c} <- {p}" for c, p in ssv)

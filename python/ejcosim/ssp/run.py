@@ -97,8 +97,9 @@ def ssp_parameters(ssp: SSP, models: Mapping[str, ModelInfo],
 
 
 def master_for(ssp: SSP, fmu_paths: Mapping[str, Path], algorithm: str = "gauss-seidel",
-               clock: str = "float", step: float | None = None) -> Master:
-    """A :class:`~ejcosim.master.Master` for the SSP's system (FMUs at ``fmu_paths`` by component)."""
+               clock: str = "float", step: float | None = None, loop: str = "auto") -> Master:
+    """A :class:`~ejcosim.master.Master` for the SSP's system (FMUs at ``fmu_paths`` by component);
+    ``loop``: :data:`~ejcosim.master.LOOPS`."""
     de = ssp.ssd.default_experiment
     h = step or (de.step_size if de and de.step_size else None)
     if h is None:
@@ -107,21 +108,22 @@ def master_for(ssp: SSP, fmu_paths: Mapping[str, Path], algorithm: str = "gauss-
              for c in ssp.ssd.connections]
     order = [c.name for c in ssp.ssd.components]
     return Master({n: fmu_paths[n] for n in order}, conns, order=order, step=h, algorithm=algorithm,
-                  clock=clock)
+                  clock=clock, loop=loop)
 
 
 def run_ssp(source: SSP | str | os.PathLike, stop_time: float | None = None, *,
             ssv: Sequence[tuple[str, ParameterSet | str | os.PathLike]] = (),
             parameters: Mapping[str, Mapping[str, Any]] | None = None,
             outputs: Iterable[str] = DEFAULT_OUTPUTS, algorithm: str = "gauss-seidel",
-            clock: str = "float", progress: bool = False, timing: dict | None = None) -> np.ndarray:
+            clock: str = "float", progress: bool = False, timing: dict | None = None,
+            loop: str = "auto") -> np.ndarray:
     """Run an SSP (an :class:`SSP`, or the path of an archive, folder or ``.ssd``) with the fmpy
     master and return its result array (:meth:`Master.run`: field ``time`` and one per recorded
     scalar).
 
     ``stop_time``: default the SSD's DefaultExperiment stopTime; ``ssv``: (component, set or
     ``.ssv`` path) applied after the bindings; ``parameters``: single overrides, last;
-    ``algorithm``, ``clock``: see :class:`~ejcosim.master.Master`; ``timing``: a dict that receives
+    ``algorithm``, ``clock``, ``loop``: see :class:`~ejcosim.master.Master`; ``timing``: a dict that receives
     the master's wall times (set-up, stepping).
     """
     ssp = source if isinstance(source, SSP) else read_ssp(source)
@@ -142,7 +144,7 @@ def run_ssp(source: SSP | str | os.PathLike, stop_time: float | None = None, *,
             p = Path(tmp) / f"{comp.name}.fmu"
             p.write_bytes(ssp.resource(comp.source))
             paths[comp.name] = p
-        master = master_for(ssp, paths, algorithm, clock)
+        master = master_for(ssp, paths, algorithm, clock, loop=loop)
         result = master.run(stop, params, outputs, start_time=t0, progress=progress)
         if timing is not None:
             timing.update(master.timing)
