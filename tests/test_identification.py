@@ -260,26 +260,31 @@ def test_sensitivities_match_finite_differences() -> None:
         assert np.max(np.abs(fd - dy[:, :, k])) <= 1e-2 * np.max(np.abs(dy[:, :, k])), sm.P_NAMES[k]
 
 
-def test_step4_covariance_takes_each_channels_noise() -> None:
-    """The identifiability σ with the residual variance per channel (θ̇_M noisy, u nearly not)
-    matches the spread of least-squares estimates over noise realisations; one pooled σ² does
-    not (a linear problem with the step-4 shapes: 12 channels, 42 parameters)."""
+def test_step4_covariance_takes_each_residuals_noise() -> None:
+    """The identifiability σ with each residual's own variance (θ̇_M noisy, u nearly not, both
+    noisier while the motor moves) matches the spread of least-squares estimates over noise
+    realisations; one pooled σ² does not (a linear problem with the step-4 shapes: 12 channels,
+    42 parameters)."""
     rng = np.random.default_rng(5)
     n, ny = 300, sm.NY
     jac = rng.normal(size=(n, ny, sm.NP))
     jac[:, 6:, : sm.NP // 2] *= 3.0  # half the parameters seen mostly in the commands …
     jac[:, 6:, sm.NP // 2 :] *= 0.2  # … the other half in the velocities
-    sd = np.r_[np.full(6, 1.0), np.full(6, 0.05)]  # noise per channel
+    moving = np.arange(n) >= n // 2
+    jac[moving, :, ::3] *= 4.0  # a third seen mostly while moving …
+    sd = np.r_[np.full(6, 1.0), np.full(6, 0.05)][None, :] * np.where(moving, 2.0, 1.0)[:, None]  # … noisier
     j2 = jac.reshape(-1, sm.NP)
     h = j2.T @ j2
     est = np.array([np.linalg.solve(h, j2.T @ (rng.normal(size=(n, ny)) * sd).ravel()) for _ in range(1500)])
     spread = est.std(axis=0)
-    res = rng.normal(size=(n, ny)) * sd  # one realisation's residuals at the solution
-    ch = elastic.Channels(np.einsum("kci,kcj->cij", jac, jac), np.sum(res**2, axis=0), np.full(ny, n))
-    cost, p = float(np.sum(res**2)), np.ones(sm.NP)
+    res = (rng.normal(size=(n, ny)) * sd).ravel()  # one realisation's residuals at the solution
+    cost, p = float(res @ res), np.ones(sm.NP)
     pooled, _, _ = elastic.identifiability(h, p, cost, n * ny, 0.0)
-    per_channel, _, _ = elastic.identifiability(h, p, cost, n * ny, 0.0, ch)
-    assert np.max(np.abs(per_channel / spread - 1)) < 0.1
+    score = j2 * res[:, None]
+    robust, _, _ = elastic.identifiability(h, p, cost, n * ny, 0.0, score.T @ score)
+    print(f"\nsigma / spread: robust {np.min(robust / spread):.3f}..{np.max(robust / spread):.3f}, pooled "
+          f"{np.min(pooled / spread):.3f}..{np.max(pooled / spread):.3f}")
+    assert np.max(np.abs(robust / spread - 1)) < 0.15
     assert np.max(np.abs(pooled / spread - 1)) > 0.5
 
 

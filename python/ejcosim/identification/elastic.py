@@ -27,13 +27,16 @@ its ZZ terms raised (by the least common increment found by bisection) first.
 Identifiability at the solution: the Gauss–Newton covariance of the estimate gives each
 parameter's relative standard deviation (the prior's 100 % where the data say nothing); the
 strongest correlation partner and the parameter's sensitivity (column norm of the Jacobian) say
-why a parameter is poorly identifiable. The residuals' variance is taken per output channel (θ̇_Mi,
-u_i): the measured θ̇_M carries the encoder's noise (σ_θ √2 / Ts), the command only what the servo
-passes on of it, and the weight r of eq. (7) is not their variance ratio, so the covariance is the
-least-squares sandwich A⁻¹ (Σ_c σ_c² J_cᵀJ_c + σ² prior) A⁻¹, A = JᵀJ + prior (σ² (JᵀJ + prior)⁻¹
-when all channels have the same variance). One pooled σ² put m_M3's σ/p at 2.0 %; the spread of its
-estimate over 300 noise realisations of the nominal robot's steps is 2.24 %, the per-channel
-covariance 2.20 % (k_G3 0.95 / 1.24 / 1.19 %, m_M2 0.75 / 0.62 / 0.62 %).
+why a parameter is poorly identifiable. The residuals do not share one variance: the measured θ̇_M
+carries the record's noise (σ_θ √2 / Ts), the command u only the quantisation the servo passes on,
+and the encoder's quantisation adds to both only while the motor moves, where the sensitivities
+are large; the weight r of eq. (7) is not their variance ratio. So the covariance is the
+least-squares sandwich with each residual's own square (White's heteroscedasticity-consistent
+estimate, HC1): A⁻¹ (n/(n − 42) Σ_k r_k² J_kᵀJ_k + σ² prior) A⁻¹, A = JᵀJ + prior (σ² (JᵀJ + prior)⁻¹
+for residuals of one variance). One pooled σ² put m_M3's σ/p at 2.0 % on the nominal robot's
+steps; the spread of its estimate over 300 realisations of the record's noise is 2.24 % (the
+sandwich on one realisation: 2.10 %), over 5 of the quantisation (noise-free runs, q0 moved by a
+fraction of a count) 0.7 %: together 2.35 %; the sandwich on the logs says 2.5 %.
 """
 
 from __future__ import annotations
@@ -161,8 +164,8 @@ def _residual(exp: Experiment, y: np.ndarray, k: np.ndarray, wrow: np.ndarray) -
 
 
 def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
-    """Per experiment: (E_V part, JᵀJ, Jᵀr, residuals, per-channel parts) — the last (with
-    sensitivities only) :class:`Channels` of the experiment, else None."""
+    """Per experiment: (E_V part, JᵀJ, Jᵀr, residuals, Σ_k r_k² J_kᵀJ_k) — the matrices with
+    sensitivities only, else None."""
     sim, c, dec, r = _W["sim"], _W["c"], _W["dec"], _W["r"]
     ts = float(c[sm.C_TS])
     out = []
@@ -171,12 +174,10 @@ def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
         if sens:
             y, dy = sim.run_sens(exp.th_m0, exp.u[0], exp.th_mr, p, c)
             res = _residual(exp, y, k, wrow)
-            jac3 = dy[k] * wrow[None, :, None]
-            jac = jac3.reshape(-1, sm.NP)
+            jac = (dy[k] * wrow[None, :, None]).reshape(-1, sm.NP)
             rv = res.reshape(-1)
-            ch = Channels(np.einsum("kci,kcj->cij", jac3, jac3), np.sum(res**2, axis=0),
-                          np.full(sm.NY, len(k)))
-            out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv), ch))
+            score = jac * rv[:, None]
+            out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv), score.T @ score))
         else:
             y = sim.run(exp.th_m0, exp.u[0], exp.th_mr, p, c)
             rv = _residual(exp, y, k, wrow).reshape(-1)
@@ -188,22 +189,9 @@ def _eval_task(args: tuple) -> list[tuple]:
     return _eval(*args)
 
 
-@dataclass
-class Channels:
-    """The Gauss–Newton quantities per output channel c (θ̇_M1..6, u1..6: :data:`.simulator.NY`),
-    for the residual variance per channel (:func:`identifiability`)."""
-
-    gram: np.ndarray  #: J_cᵀ J_c (NY × NP × NP, weighted as E_V, in p)
-    rss: np.ndarray  #: Σ r_c² (NY, the channel's part of E_V)
-    n: np.ndarray  #: residuals per channel (NY)
-
-    def __add__(self, other: Channels) -> Channels:
-        return Channels(self.gram + other.gram, self.rss + other.rss, self.n + other.n)
-
-
 class Objective:
     """E_V and its Gauss–Newton quantities over the experiments, in ``workers`` processes. After a
-    call with sensitivities, :attr:`channels` holds their per-channel parts (:class:`Channels`)."""
+    call with sensitivities, :attr:`meat` holds Σ_k r_k² J_kᵀJ_k (in p) for the covariance."""
 
     def __init__(
         self,
@@ -218,7 +206,7 @@ class Objective:
         self.n_exps = len(exps)
         self.n_evals = 0
         self.n_sens = 0
-        self.channels: Channels | None = None
+        self.meat: np.ndarray | None = None
         if compiled is True:
             compiled = sm.compiled_library()  # compile (or find) once, before the workers load it
         if self.workers == 1:
@@ -251,10 +239,7 @@ class Objective:
             return cost, None, None, n
         h = sum(x[1] for x in parts)
         g = sum(x[2] for x in parts)
-        ch = parts[0][4]
-        for x in parts[1:]:
-            ch = ch + x[4]
-        self.channels = ch
+        self.meat = sum(x[4] for x in parts)
         return cost, h, g, n
 
     def close(self) -> None:
@@ -394,12 +379,12 @@ class ElasticResult:
 
 
 def identifiability(
-    h: np.ndarray, p: np.ndarray, cost: float, n_res: int, s2p: float, channels: Channels | None = None
+    h: np.ndarray, p: np.ndarray, cost: float, n_res: int, s2p: float, meat: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float]]]:
     """Relative standard deviations (the Gauss–Newton covariance in log parameters, data and
     prior), normalised sensitivities and each parameter's most correlated partner, from the
-    Gauss–Newton matrix ``h`` (in p) at the solution ``p``. With ``channels`` the residual
-    variance is each channel's own (the sandwich of the module docstring), else one pooled σ²."""
+    Gauss–Newton matrix ``h`` (in p) at the solution ``p``. With ``meat`` (Σ_k r_k² J_kᵀJ_k, in p)
+    each residual has its own variance (the sandwich of the module docstring), else one pooled σ²."""
     hz = h * np.outer(p, p)
     dof = max(n_res - sm.NP, 1)
     s2 = cost / dof
@@ -407,12 +392,12 @@ def identifiability(
     # the prior's σ (100 %), not a spurious 0 from a pseudo-inverse
     prior = max(s2p, 1e-12 * np.max(np.diag(hz)))
     a_inv = np.linalg.inv(hz + prior * np.eye(sm.NP))
-    if channels is None:
+    if meat is None:
         cov = s2 * a_inv
     else:
-        # σ_c² with the same degrees-of-freedom correction as the pooled σ²
-        s2c = channels.rss / np.maximum(channels.n, 1) * (n_res / dof)
-        mid = np.einsum("c,cij->ij", s2c, channels.gram) * np.outer(p, p) + s2 * prior * np.eye(sm.NP)
+        # with the pooled σ²'s degrees-of-freedom correction (HC1); the prior's pseudo-residuals
+        # keep the pooled σ², so a direction the data do not see still shows the prior's σ
+        mid = meat * np.outer(p, p) * (n_res / dof) + s2 * prior * np.eye(sm.NP)
         cov = a_inv @ mid @ a_inv
     rel_std = np.sqrt(np.abs(np.diag(cov)))
     sens_norm = np.sqrt(np.diag(hz))
@@ -525,7 +510,7 @@ def fit(
             if rel < tol:
                 break
         p = p_of(z)
-        rel_std, sens_norm, partner = identifiability(h, p, cost, n_res, s2p, obj.channels)
+        rel_std, sens_norm, partner = identifiability(h, p, cost, n_res, s2p, obj.meat)
         ev, qev = cons.min_eig(_pi_with(pi_fixed, p))
         params = with_p(
             start,

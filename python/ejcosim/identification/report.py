@@ -510,7 +510,8 @@ def section_step4(res: Result, ev: Evaluation, out: Path) -> list[str]:
     if ev.checks.step4_identifiable_max_err is not None:
         L += [
             f"**Identifiable parameters ({n_id}; σ/p ≤ {100 * IDENTIFIABLE_STD:g} %, the Gauss–Newton "
-            f"covariance at the solution): largest error {ev.checks.step4_identifiable_max_err:.2f} %** "
+            "covariance at the solution with each output channel's residual variance): largest error "
+            f"{ev.checks.step4_identifiable_max_err:.2f} %** "
             "(acceptance: 10 %).",
             "",
         ]
