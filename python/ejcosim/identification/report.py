@@ -510,7 +510,7 @@ def section_step4(res: Result, ev: Evaluation, out: Path) -> list[str]:
     if ev.checks.step4_identifiable_max_err is not None:
         L += [
             f"**Identifiable parameters ({n_id}; σ/p ≤ {100 * IDENTIFIABLE_STD:g} %, the Gauss–Newton "
-            "covariance at the solution with each output channel's residual variance): largest error "
+            "covariance at the solution, each residual with its own variance): largest error "
             f"{ev.checks.step4_identifiable_max_err:.2f} %** "
             "(acceptance: 10 %).",
             "",
