@@ -24,10 +24,19 @@ the axes of joints 1…j), so the ZZ terms that keep M_L positive definite form 
 upward-closed set: a feasible start stays feasible along accepted steps. An infeasible start has
 its ZZ terms raised (by the least common increment found by bisection) first.
 
-Identifiability at the solution: the Gauss–Newton covariance σ² (JᵀJ + prior)⁻¹ (σ² the residual
-variance) gives each parameter's relative standard deviation (the prior's 100 % where the data
-say nothing); the strongest correlation partner and the parameter's sensitivity (column norm of
-the Jacobian) say why a parameter is poorly identifiable.
+Identifiability at the solution: the Gauss–Newton covariance of the estimate gives each
+parameter's relative standard deviation (the prior's 100 % where the data say nothing); the
+strongest correlation partner and the parameter's sensitivity (column norm of the Jacobian) say
+why a parameter is poorly identifiable. The residuals do not share one variance: the measured θ̇_M
+carries the record's noise (σ_θ √2 / Ts), the command u only the quantisation the servo passes on,
+and the encoder's quantisation adds to both only while the motor moves, where the sensitivities
+are large; the weight r of eq. (7) is not their variance ratio. So the covariance is the
+least-squares sandwich with each residual's own square (White's heteroscedasticity-consistent
+estimate, HC1): A⁻¹ (n/(n − 42) Σ_k r_k² J_kᵀJ_k + σ² prior) A⁻¹, A = JᵀJ + prior (σ² (JᵀJ + prior)⁻¹
+for residuals of one variance). One pooled σ² put m_M3's σ/p at 2.0 % on the nominal robot's
+steps; the spread of its estimate over 300 realisations of the record's noise is 2.24 % (the
+sandwich on one realisation: 2.10 %), over 5 of the quantisation (noise-free runs, q0 moved by a
+fraction of a count) 0.7 %: together 2.35 %; the sandwich on the logs says 2.5 %.
 """
 
 from __future__ import annotations
@@ -155,6 +164,8 @@ def _residual(exp: Experiment, y: np.ndarray, k: np.ndarray, wrow: np.ndarray) -
 
 
 def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
+    """Per experiment: (E_V part, JᵀJ, Jᵀr, residuals, Σ_k r_k² J_kᵀJ_k) — the matrices with
+    sensitivities only, else None."""
     sim, c, dec, r = _W["sim"], _W["c"], _W["dec"], _W["r"]
     ts = float(c[sm.C_TS])
     out = []
@@ -165,11 +176,12 @@ def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
             res = _residual(exp, y, k, wrow)
             jac = (dy[k] * wrow[None, :, None]).reshape(-1, sm.NP)
             rv = res.reshape(-1)
-            out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv)))
+            score = jac * rv[:, None]
+            out.append((float(rv @ rv), jac.T @ jac, jac.T @ rv, len(rv), score.T @ score))
         else:
             y = sim.run(exp.th_m0, exp.u[0], exp.th_mr, p, c)
             rv = _residual(exp, y, k, wrow).reshape(-1)
-            out.append((float(rv @ rv), None, None, len(rv)))
+            out.append((float(rv @ rv), None, None, len(rv), None))
     return out
 
 
@@ -178,7 +190,8 @@ def _eval_task(args: tuple) -> list[tuple]:
 
 
 class Objective:
-    """E_V and its Gauss–Newton quantities over the experiments, in ``workers`` processes."""
+    """E_V and its Gauss–Newton quantities over the experiments, in ``workers`` processes. After a
+    call with sensitivities, :attr:`meat` holds Σ_k r_k² J_kᵀJ_k (in p) for the covariance."""
 
     def __init__(
         self,
@@ -193,6 +206,7 @@ class Objective:
         self.n_exps = len(exps)
         self.n_evals = 0
         self.n_sens = 0
+        self.meat: np.ndarray | None = None
         if compiled is True:
             compiled = sm.compiled_library()  # compile (or find) once, before the workers load it
         if self.workers == 1:
@@ -225,6 +239,7 @@ class Objective:
             return cost, None, None, n
         h = sum(x[1] for x in parts)
         g = sum(x[2] for x in parts)
+        self.meat = sum(x[4] for x in parts)
         return cost, h, g, n
 
     def close(self) -> None:
@@ -363,16 +378,27 @@ class ElasticResult:
     p_history: list[np.ndarray] = field(default_factory=list)  #: p after each iteration
 
 
-def identifiability(h: np.ndarray, p: np.ndarray, cost: float, n_res: int,
-                    s2p: float) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float]]]:
-    """Relative standard deviations (the Gauss–Newton posterior covariance in log parameters, data
-    and prior), normalised sensitivities and each parameter's most correlated partner, from the
-    Gauss–Newton matrix ``h`` (in p) at the solution ``p``."""
+def identifiability(
+    h: np.ndarray, p: np.ndarray, cost: float, n_res: int, s2p: float, meat: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, list[tuple[str, float]]]:
+    """Relative standard deviations (the Gauss–Newton covariance in log parameters, data and
+    prior), normalised sensitivities and each parameter's most correlated partner, from the
+    Gauss–Newton matrix ``h`` (in p) at the solution ``p``. With ``meat`` (Σ_k r_k² J_kᵀJ_k, in p)
+    each residual has its own variance (the sandwich of the module docstring), else one pooled σ²."""
     hz = h * np.outer(p, p)
-    s2 = cost / max(n_res - sm.NP, 1)
+    dof = max(n_res - sm.NP, 1)
+    s2 = cost / dof
     # posterior covariance of z (data and prior): a parameter the data do not determine shows
     # the prior's σ (100 %), not a spurious 0 from a pseudo-inverse
-    cov = s2 * np.linalg.inv(hz + max(s2p, 1e-12 * np.max(np.diag(hz))) * np.eye(sm.NP))
+    prior = max(s2p, 1e-12 * np.max(np.diag(hz)))
+    a_inv = np.linalg.inv(hz + prior * np.eye(sm.NP))
+    if meat is None:
+        cov = s2 * a_inv
+    else:
+        # with the pooled σ²'s degrees-of-freedom correction (HC1); the prior's pseudo-residuals
+        # keep the pooled σ², so a direction the data do not see still shows the prior's σ
+        mid = meat * np.outer(p, p) * (n_res / dof) + s2 * prior * np.eye(sm.NP)
+        cov = a_inv @ mid @ a_inv
     rel_std = np.sqrt(np.abs(np.diag(cov)))
     sens_norm = np.sqrt(np.diag(hz))
     sens_norm = sens_norm / sens_norm.max()
@@ -484,7 +510,7 @@ def fit(
             if rel < tol:
                 break
         p = p_of(z)
-        rel_std, sens_norm, partner = identifiability(h, p, cost, n_res, s2p)
+        rel_std, sens_norm, partner = identifiability(h, p, cost, n_res, s2p, obj.meat)
         ev, qev = cons.min_eig(_pi_with(pi_fixed, p))
         params = with_p(
             start,
