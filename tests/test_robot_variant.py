@@ -2,8 +2,8 @@
 
 A seeded variant of the nominal TV800 (ejcosim.model.perturb) plays the robot in the plant FMU; the
 MotionController FMU stays as it is (its model: the nominal set). The generator, the controller
-data recorded with each log, the step-4 simulator's start from the logged state, and one variant
-identified end to end with the --quick settings (seed 5), every printed check holding."""
+data recorded with each log, the step-4 simulator's start from the logged state, and two variants
+identified end to end with the --quick settings (seeds 2 and 5), every printed check holding."""
 
 from __future__ import annotations
 
@@ -80,20 +80,21 @@ def test_simulator_starts_where_the_mismatched_robot_starts(variant) -> None:
     assert rel < 0.01
 
 
-def test_variant_identified_end_to_end(tmp_path) -> None:
-    """One variant, the --quick settings with step 1's full PRBS records (with the quick two, the
+@pytest.mark.parametrize("seed", [2, 5])
+def test_variant_identified_end_to_end(tmp_path, seed: int) -> None:
+    """A variant, the --quick settings with step 1's full PRBS records (with the quick two, the
     ARX reading of one anti-resonance lands 3.05 % off), the unchanged controller: every check the
-    CLI prints holds. Seed 5, the hard one (before issue 12's step-3 fixes: no step-4 fit, the
-    observer diverged in the TVFB check). Seed 2 is not this test's robot any more: with the
-    deterministic excitation design its MX2 is 5.5 % off in step 2 (README)."""
-    variant = perturb.perturb_robot(5, NOMINAL, PARAMS / "TV800_nominal.md")
-    path = perturb.write_variant(variant, tmp_path / "robot5.ssv")[0]
+    CLI prints holds. Seed 2 (soft joint 2: step 2's MX2 was 5.2–5.5 % off before pass b put IA1,
+    IA2 and d_M on the motor and the torque got its low-pass before the decimation) and seed 5
+    (before issue 12's step-3 fixes: no step-4 fit, the observer diverged in the TVFB check)."""
+    variant = perturb.perturb_robot(seed, NOMINAL, PARAMS / "TV800_nominal.md")
+    path = perturb.write_variant(variant, tmp_path / f"robot{seed}.ssv")[0]
     a = cli.add_arguments(__import__("argparse").ArgumentParser()).parse_args(
         ["--quick", "--robot", str(path), "--out", str(tmp_path / "id"), "--quiet"])
     cfg = dataclasses.replace(cli.config_from(a), prbs_segments=4)
     res = pipeline.run(cfg)
     chk = report.write_report(res, tmp_path / "id", truth=variant.params)
-    print(f"\nvariant 5 (quick, 4 PRBS records): step 1 {chk.step1_max_dev:.2f} %, "
+    print(f"\nvariant {seed} (quick, 4 PRBS records): step 1 {chk.step1_max_dev:.2f} %, "
           f"step 2 {chk.step2_well_max_err:.2f} / "
           f"{chk.step2_friction_max_err:.2f} %, step 4 {chk.step4_identifiable_max_err:.2f} %, steps "
           f"{100 * chk.step4_fit_rms:.3f} / {100 * chk.step4_cross_rms:.3f} %, TVFB "
