@@ -25,11 +25,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 from .. import paths
+from .blas import one_blas_thread
 
 HELP = "identify the robot's parameters from motor-side data (the paper's four steps)"
 
@@ -171,23 +171,12 @@ def _progress(quiet: bool):
     return say
 
 
+@one_blas_thread
 def run(a: argparse.Namespace) -> int:
-    """Run the command; returns the exit status."""
-    from threadpoolctl import threadpool_limits
-
+    """Run the command; returns the exit status. On one BLAS thread: the figures must not depend
+    on the machine's thread count, and on a shared 2-core machine the threads only contend (step 4
+    has its own worker processes)."""
     say = _progress(a.quiet)
-    # one BLAS thread for the whole command: the figures must not depend on the machine's thread
-    # count (multi-threaded reductions differ in the last bits), and on a shared 2-core machine
-    # the threads only contend (step 4 has its own worker processes)
-    blas = threadpool_limits(1)
-    try:
-        return _run(a, say)
-    finally:
-        blas.restore_original_limits()
-
-
-def _run(a: argparse.Namespace, say: Callable[[str], None]) -> int:
-    """The command itself (see :func:`run`)."""
     from ..model.paramsets import read_ssv
     from . import pipeline, report
 

@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import scipy.optimize as so
-from threadpoolctl import threadpool_limits
 
 from ..model import symbolic
 from ..model.geometry import FLANGE_TCP, JOINT_LIMITS, NJ
 from ..model.resonances import ID_POSTURE
 from . import rigid
+from .blas import one_blas_thread
 
 NH = 5  #: harmonics per joint
 #: Default limits (link side): excursion (rad), speed (rad/s: 250 rad/s at the motor) and
@@ -147,6 +147,7 @@ class _TipHeight:
         return np.asarray(z).ravel(), np.asarray(j)
 
 
+@one_blas_thread
 def design_excitation(
     q0: np.ndarray = ID_POSTURE,
     f0: float = 0.5,
@@ -165,15 +166,6 @@ def design_excitation(
     """Optimise the Fourier coefficients (see the module docstring); deterministic for a seed:
     BLAS runs on one thread meanwhile (a multi-threaded SVD differs in the last bits with the
     thread count, and SLSQP's 100 iterations amplify that into a different design)."""
-    with threadpool_limits(1):
-        return _design(q0, f0, ramp, q_max, qd_max, qdd_max, n_points, starts, maxiter, seed, smooth, margin,
-                       z_min)
-
-
-def _design(
-    q0: np.ndarray, f0: float, ramp: float, q_max: np.ndarray, qd_max: np.ndarray, qdd_max: np.ndarray,
-    n_points: int, starts: int, maxiter: int, seed: int, smooth: float, margin: float, z_min: float | None,
-) -> Design:
     t0 = time.perf_counter()
     q0 = np.asarray(q0, float)
     obj = _Objective(q0, f0, n_points, smooth)

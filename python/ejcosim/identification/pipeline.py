@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..model.resonances import ID_POSTURE
 from . import acquire, elastic, excitation, frf, initial, rigid
 from . import simulator as sm
+from .blas import one_blas_thread
 from .data import Log, read_logs, write_logs
 
 
@@ -138,18 +138,12 @@ def design_cached(cfg: Config) -> excitation.Design:
     return des
 
 
+@one_blas_thread
 def acquire_logs(
     cfg: Config, progress: Callable[[str], None] | None = None, timings: dict[str, float] | None = None
 ) -> tuple[dict[str, Log], excitation.Design]:
-    """Run every experiment on the FMU (the excitation design included); returns the logs."""
-    with threadpool_limits(1):
-        return _acquire_logs(cfg, progress, timings)
-
-
-def _acquire_logs(
-    cfg: Config, progress: Callable[[str], None] | None, timings: dict[str, float] | None
-) -> tuple[dict[str, Log], excitation.Design]:
-    """:func:`acquire_logs` itself."""
+    """Run every experiment on the FMU (the excitation design included), on one BLAS thread;
+    returns the logs."""
     say = _say(progress)
     tm = timings if timings is not None else {}
     drive = cfg.drive or acquire.Drive.paper()
@@ -286,6 +280,7 @@ def _steps_2_3(cfg: Config, exc: Log, frfs: dict, drive: acquire.Drive, q1: np.n
     return rigid_a, rigid_a37, rigid_b, rigid_b37, init_b, ref_b, start
 
 
+@one_blas_thread
 def run(
     cfg: Config | None = None,
     progress: Callable[[str], None] | None = None,
@@ -293,12 +288,7 @@ def run(
 ) -> Result:
     """The whole pipeline (see the module docstring), on one BLAS thread (so that the figures do
     not depend on the machine's thread count; step 4 has its own worker processes)."""
-    with threadpool_limits(1):
-        return _run(cfg or Config(), progress, logs)
-
-
-def _run(cfg: Config, progress: Callable[[str], None] | None, logs: dict[str, Log] | None) -> Result:
-    """:func:`run` itself."""
+    cfg = cfg or Config()
     say = _say(progress)
     tm: dict[str, float] = {}
     t_all = time.perf_counter()
