@@ -164,8 +164,8 @@ def _residual(exp: Experiment, y: np.ndarray, k: np.ndarray, wrow: np.ndarray) -
 
 
 def _eval(p: np.ndarray, sens: bool) -> list[tuple]:
-    """Per experiment: (E_V part, JᵀJ, Jᵀr, residuals, Σ_k r_k² J_kᵀJ_k) — the matrices with
-    sensitivities only, else None."""
+    """Per experiment: (E_V part, JᵀJ, Jᵀr, number of residuals, Σ_k r_k² J_kᵀJ_k) — the
+    matrices with sensitivities only, else None."""
     sim, c, dec, r = _W["sim"], _W["c"], _W["dec"], _W["r"]
     ts = float(c[sm.C_TS])
     out = []

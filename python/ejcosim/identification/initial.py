@@ -321,37 +321,45 @@ def refine_frequencies(
             author=p0.author,
         )
 
-    n_res = sum(len(zs) + sum(len(v) for v in ps.values()) for _, zs, ps in groups)
-
-    def paired(measured: list[float], model: np.ndarray) -> np.ndarray:
-        """The model frequency paired with each measured one: one to one (no two measured
-        frequencies on the same model mode), least total |log| mismatch."""
-        cost = np.abs(np.log(np.abs(model)[None, :] / np.asarray(measured)[:, None]))
+    def paired(found: list[float], modes: np.ndarray) -> np.ndarray:
+        """The model frequency (of ``modes``) paired with each one ``found``: one to one (no two
+        found frequencies on the same model mode), least total |log| mismatch."""
+        cost = np.abs(np.log(np.abs(modes)[None, :] / np.asarray(found)[:, None]))
         rows, cols = so.linear_sum_assignment(cost)
-        out = np.empty(len(measured))
-        out[rows] = model[cols]
+        out = np.empty(len(found))
+        out[rows] = modes[cols]
         return out
 
-    def residual(x: np.ndarray) -> np.ndarray:
-        r = []
-        for qg, zeros, poles in groups:
-            try:
-                mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
-            except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
-                return np.full(n_res + len(x), 10.0)
-            if zeros:
-                r.append(np.log(np.abs(paired(zeros, mz)) / zeros))
-            r += [np.log(np.abs(paired(poles[j], mp[j])) / poles[j]) for j in sorted(poles)]
-        return np.concatenate(r + [prior * x])
+    # the measured frequencies in one order: per group its anti-resonances, then each joint's
+    # resonances; model() pairs the model's in the same order
+    labels = []
+    for qg, zeros, poles in groups:
+        at = "" if len(groups) == 1 else f" at {np.degrees(qg).round(1).tolist()}°"
+        labels += [(f"f_Z{at}", f) for f in zeros]
+        labels += [(f"f_P joint {j}{at}", f) for j in sorted(poles) for f in poles[j]]
+    measured = np.array([f for _, f in labels])
+    n_res = len(measured)
 
-    def table(x: np.ndarray) -> list[float]:
-        vals: list[float] = []
+    def model(x: np.ndarray) -> np.ndarray:
+        """The model frequency paired with each measured one (Hz, in the order of ``measured``);
+        raises LinAlgError where M_L is indefinite."""
+        out = []
         for qg, zeros, poles in groups:
             mz, mp = _model_frequencies(unpack(x), qg, sorted(poles))
-            vals += [float(v) for v in paired(zeros, mz)] if zeros else []
-            for j in sorted(poles):
-                vals += [float(v) for v in paired(poles[j], mp[j])]
-        return vals
+            if zeros:
+                out.append(paired(zeros, mz))
+            out += [paired(poles[j], mp[j]) for j in sorted(poles)]
+        return np.concatenate(out) if out else np.empty(0)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        try:
+            m = model(x)
+        except np.linalg.LinAlgError:  # M_L indefinite (ZZR1/ZZR2 less the motor): not a candidate
+            return np.full(n_res + len(x), 10.0)
+        return np.concatenate([np.log(np.abs(m) / measured), prior * x])
+
+    def table(x: np.ndarray) -> list[float]:
+        return [float(v) for v in model(x)]
 
     x0 = np.zeros(len(free_k) + 2)
     before = table(x0)
@@ -368,10 +376,5 @@ def refine_frequencies(
             break
     assert sol is not None
     after = table(sol.x)
-    labels = []
-    for qg, zeros, poles in groups:
-        at = "" if len(groups) == 1 else f" at {np.degrees(qg).round(1).tolist()}°"
-        labels += [(f"f_Z{at}", f) for f in zeros]
-        labels += [(f"f_P joint {j}{at}", f) for j in sorted(poles) for f in poles[j]]
     pairs = [(w, f, b, a) for (w, f), b, a in zip(labels, before, after)]
     return Refinement(unpack(sol.x), pairs, int(sol.nfev))

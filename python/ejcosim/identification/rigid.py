@@ -65,7 +65,7 @@ DEFLECTION_CUTOFF = 2.0
 #: Joints (0-based) whose motor inertia IA is inside a link base parameter (ZZR1, ZZR2).
 MERGED_IA = [0, 1]
 #: Columns of FV1…FV6 in :data:`RIGID_NAMES`.
-_FV = slice(_NPI + NJ - 2, _NPI + 2 * NJ - 2)
+_FV = slice(RIGID_NAMES.index("FV1"), RIGID_NAMES.index(f"FV{NJ}") + 1)
 
 
 def unit(name: str) -> str:
