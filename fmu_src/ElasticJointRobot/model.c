@@ -15,7 +15,7 @@
  * velocity), a held motor whose torque reaches f_M inside a sub-step breaks away at that instant
  * (linear interpolation), and the rest of the sub-step is integrated in the new mode
  * (ej_substep_events). Located so, one sub-step is as accurate as four sub-steps with the stops
- * interpolated linearly and breakaway checked only at sub-step starts (tests/test_plant.py).
+ * interpolated linearly and breakaway checked only at sub-step starts (tests/test_fmu_elastic_joint_robot.py).
  * friction_model = 2 is the smooth f_M tanh(omega/omega_c) alternative.
  * The equations themselves live in robot_model/elastic_joint.c (shared with the controller's
  * observer); M_L, c_L + g_L and the tip kinematics come from the generated robot model.
@@ -36,7 +36,7 @@
 #include "model_checks.h"
 #include "model_parameters.h"
 #include "robot_model.h"
-#include "tool_defaults.h"
+#include "tv800_constants_gen.h"
 #include "variables.h"
 
 FMU_DECLARE_VARIABLES(ELASTIC_JOINT_ROBOT_VARIABLES);
@@ -80,17 +80,17 @@ static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
     const TV800JointVars j = TV800_JOINT_VARS(&m->v);
+    static const double qA[NJ] = TV800_Q_A_INIT; /* the PTP start posture q_A (rad) */
     int i;
     tv800_set_nominal(&MODEL_INFO, m, VR_ZZR1, &j);
-    for (i = 0; i < NJ; i++) m->v.q0[i] = 0.0;
-    m->v.q0[1] = PI / 2; /* PTP start posture q_A = [0, 90, 0, 0, 0, 0] deg */
+    for (i = 0; i < NJ; i++) m->v.q0[i] = qA[i];
     m->v.tcp[0] = 0.0;
     m->v.tcp[1] = 0.0;
     m->v.tcp[2] = TV800_TCP_Z;
-    m->v.gravity = 9.81;
+    m->v.gravity = TV800_GRAVITY;
     m->v.n_substeps = 1; /* enough with the located friction events (see the top) */
     m->v.friction_model = 1;
-    m->v.omega_c = 0.0075; /* converged to 1 % (tests/test_plant.py); needs n_substeps >= 32 */
+    m->v.omega_c = 0.0075; /* converged to 1 % (tests/test_fmu_elastic_joint_robot.py); needs n_substeps >= 32 */
     m->v.encoder_counts = 0;
     m->v.omega_M_max = 1.0e4;
     m->v.omega_L_max = 100.0;
@@ -442,7 +442,7 @@ const ModelInfo MODEL_INFO = {
     sizeof(Model),
     0,
     2.1, /* DefaultExperiment stopTime (s): the PTP.ssd experiment, t_start + 2 (T_move + T_dwell) */
-    0.00025,
+    TV800_TS, /* DefaultExperiment stepSize (s): the control period */
     model_set_defaults,
     model_initialize,
     model_do_step,

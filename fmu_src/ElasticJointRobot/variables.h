@@ -4,7 +4,7 @@
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
  * Every parameter and input has a finite, realistic [min, max] (gen_model_description refuses a row
- * without one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
+ * without one): fmi2SetXXX enforces it, and so does every restored FMU state.
  */
 #ifndef ELASTIC_JOINT_ROBOT_VARIABLES_H
 #define ELASTIC_JOINT_ROBOT_VARIABLES_H

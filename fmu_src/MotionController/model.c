@@ -16,7 +16,7 @@
  *     tau_FF2 = E^-1 {N_G [M(q_ref) q''_ref + c_L + g_L + D q'_ref] + f_M sgn(th'_MR)}      (3)-(5)
  *   u = u_servo + tau_TVFB + tau_FF1 + tau_FF2, then u_5 <- LPF(u_5), then saturation.
  *
- * Elastic-joint feedforward (ff_model = 1, issue 9; elastic_reference below): along q_ref the
+ * Elastic-joint feedforward (ff_model = 1; elastic_reference below): along q_ref the
  * link torque tau_G = M_L q'' + c_L + g_L + D_L q' and its derivatives tau_G', tau_G'' (generated
  * by forward-mode AD, rnea_derivatives.h); the gear deflection delta = n_G th_M - th_L from
  * D_G delta' + K_G delta = tau_G by its particular solution (exact for a start at rest in
@@ -62,6 +62,7 @@
 #include "linalg.h"
 #include "profiles.h"
 #include "robot_model.h"
+#include "tv800_constants_gen.h"
 #include "variables.h"
 
 FMU_DECLARE_VARIABLES(MOTION_CONTROLLER_VARIABLES);
@@ -136,21 +137,25 @@ static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
     const TV800JointVars j = TV800_JOINT_VARS(&m->v);
-    static const double kPV[NJ] = {0.36, 0.36, 0.1, 0.1, 0.05, 0.02}; /* Table 2 (V s/rad) */
-    static const double kTV[NJ] = {0.135, 0.18, 0.0, 0.0, 0.0, 0.0};  /* Table 2 (V s/rad) */
+    static const double qA[NJ] = TV800_Q_A_INIT;   /* the PTP start posture q_A (rad) */
+    static const double kPP[NJ] = TV800_K_PP_INIT; /* Table 2 (1/s) */
+    static const double kFV[NJ] = TV800_K_FV_INIT; /* Table 2 (1) */
+    static const double tIV[NJ] = TV800_T_IV_INIT; /* Table 2 (s) */
+    static const double kPV[NJ] = TV800_K_PV_INIT; /* Table 2 (V s/rad) */
+    static const double kTV[NJ] = TV800_K_TV_INIT; /* Table 2 (V s/rad) */
     int i;
     tv800_set_nominal(&MODEL_INFO, m, VR_ZZR1, &j);
     for (i = 0; i < NJ; i++) { /* inputs: the PTP start posture q_A = [0, 90, 0, 0, 0, 0] deg at rest */
-        m->v.q_ref[i] = i == 1 ? PI / 2 : 0.0;
+        m->v.q_ref[i] = qA[i];
         m->v.qd_ref[i] = m->v.qdd_ref[i] = m->v.qddd_ref[i] = m->v.qdddd_ref[i] = 0.0;
         m->v.theta_M[i] = m->v.q_ref[i] / m->v.n_G[i];
         m->v.omega_M[i] = 0.0;
     }
-    m->v.Ts = 0.00025;
+    m->v.Ts = TV800_TS;
     for (i = 0; i < NJ; i++) {
-        m->v.k_PP[i] = 20.0;
-        m->v.k_FV[i] = 0.3;
-        m->v.t_IV[i] = 0.015;
+        m->v.k_PP[i] = kPP[i];
+        m->v.k_FV[i] = kFV[i];
+        m->v.t_IV[i] = tIV[i];
         m->v.k_PV[i] = kPV[i];
         m->v.k_TV[i] = kTV[i];
         m->v.u_max[i] = 1.0e6;
@@ -159,7 +164,7 @@ static void model_set_defaults(void *mem)
     m->v.enable_FF = 1;
     m->v.enable_FF1 = 1;
     m->v.enable_FF2 = 1;
-    m->v.lpf5_fc = 100.0;
+    m->v.lpf5_fc = TV800_LPF5_FC;
     m->v.lpf5_in_observer = 1;
     m->v.deflection_compensation = 0;
     m->v.use_omega_M = 0;
@@ -170,7 +175,7 @@ static void model_set_defaults(void *mem)
     m->v.omega_M_max = 1.0e4;
     m->v.omega_L_max = 100.0;
     m->v.check_workspace = 1;
-    m->v.gravity = 9.81;
+    m->v.gravity = TV800_GRAVITY;
     m->v.ff_model = 0;
     m->v.ref_lead = 1.0;
     m->v.u_delay = 0.0;
@@ -931,7 +936,7 @@ const ModelInfo MODEL_INFO = {
     sizeof(Model),
     0,
     2.1, /* DefaultExperiment stopTime (s): the PTP.ssd experiment, t_start + 2 (T_move + T_dwell) */
-    0.00025,
+    TV800_TS, /* DefaultExperiment stepSize (s): the control period */
     model_set_defaults,
     model_initialize,
     model_do_step,

@@ -4,7 +4,7 @@
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
  * Every parameter and input has a finite, realistic [min, max] (gen_model_description refuses a row
- * without one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
+ * without one): fmi2SetXXX enforces it, and so does every restored FMU state.
  *
  * The controller's own copy of the model parameters (used by the observer, eqs. 8-10, and the
  * rigid-joint feedforward, eq. 12) carries the plant's names (ElasticJointRobot/variables.h), so
@@ -103,7 +103,7 @@
     TV800_MODEL_PARAMETERS(S, A, "model ") \
     S(Real, gravity, parameter, fixed, exact, "m/s2", 0, 100,                                              \
       "model gravity acceleration (acts along -z0; feedforward, deflection compensation, observer)")      \
-    /* ---- elastic-joint feedforward (issue 9; after the existing rows, so their value references stay) */ \
+    /* ---- elastic-joint feedforward (after the existing rows, so their value references stay) */ \
     S(Integer, ff_model, parameter, fixed, exact, "", 0, 1,                                                \
       "feedforward model: 0 rigid joints (the paper's eq. 12, default), 1 elastic joints (gear deflection " \
       "inverted along q_ref: th_MR = (q_ref + delta) / n_G and the motor torque that drives it)")          \

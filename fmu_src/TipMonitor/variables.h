@@ -44,10 +44,8 @@
     S(Boolean, init_at_rest, parameter, fixed, exact, "", 0, 1,                                           \
       "the robot is at rest at the first sample: the bias estimate starts at the measured specific force minus gravity") \
     S(Boolean, deflection_model, parameter, fixed, exact, "", 0, 1,                                        \
-      "1: the low-frequency path's link posture is n_G theta_M minus the gear deflection k_G^-1 tau_G of the model; 0: n_G theta_M") \
-    S(Real, f_deflection, parameter, fixed, exact, "Hz", 1, 1e4,                                         \
-      "corner of the first-order low-passes on the encoders' velocity and acceleration that drive the deflection model") \
+      "1: the low-frequency path's link posture is that of the model's link dynamics (eq. 2 with the gear torque) driven by n_G theta_M; 0: n_G theta_M") \
     S(Integer, deflection_every, parameter, fixed, exact, "", 1, 1000,                                   \
-      "the deflection model's torque (inverse dynamics) is evaluated every this many samples, held between")
+      "the deflection model's link inertia and bias torque are evaluated every this many samples, held between")
 
 #endif /* TIP_MONITOR_VARIABLES_H */

@@ -33,7 +33,7 @@
 #include "nominal_parameters_gen.h"
 #include "profiles.h"
 #include "robot_model.h"
-#include "tool_defaults.h"
+#include "tv800_constants_gen.h"
 #include "variables.h"
 
 FMU_DECLARE_VARIABLES(TRAJECTORY_GENERATOR_VARIABLES);
@@ -79,7 +79,7 @@ static void model_set_defaults(void *mem)
 {
     Model *m = (Model *)mem;
     /* PTP postures [0, 90, 0, 0, 0, 0] deg and [5, 95, 5, 5, 5, 5] deg */
-    static const double qA[NJ] = {0.0, RAD(90.0), 0.0, 0.0, 0.0, 0.0};
+    static const double qA[NJ] = TV800_Q_A_INIT; /* the PTP start posture q_A (rad) */
     static const double qB[NJ] = {RAD(5.0), RAD(95.0), RAD(5.0), RAD(5.0), RAD(5.0), RAD(5.0)};
     /* the paper's gear ratios (Table 2), as in the nominal set */
     static const double nG[NJ] = NOMINAL_N_G;
@@ -612,7 +612,7 @@ const ModelInfo MODEL_INFO = {
     sizeof(Model),
     0,
     2.1, /* DefaultExperiment stopTime (s): the PTP.ssd experiment, t_start + 2 (T_move + T_dwell) */
-    0.00025,
+    TV800_TS, /* DefaultExperiment stepSize (s): the control period */
     model_set_defaults,
     model_initialize,
     model_do_step,

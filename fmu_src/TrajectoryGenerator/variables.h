@@ -4,7 +4,7 @@
  *       A(type, name, n, causality, ...) for arrays name[1]..name[n]. Value references follow the
  * row order; start values are set in model.c (model_set_defaults) and written to the XML from there.
  * Every parameter has a finite, realistic [min, max] (gen_model_description refuses a row without
- * one): fmi2SetXXX enforces it, and so does every restored FMU state (issue 11).
+ * one): fmi2SetXXX enforces it, and so does every restored FMU state.
  * No inputs: the references are functions of the communication-point time and the parameters.
  */
 #ifndef TRAJECTORY_GENERATOR_VARIABLES_H

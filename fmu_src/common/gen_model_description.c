@@ -408,7 +408,7 @@ static void check_table(const ModelInfo *mi)
             fprintf(stderr, "gen_model_description: variable %s: inconsistent table row (%d)\n", v->name, bad);
             exit(1);
         }
-        /* issue 11: every value an importer can set has a finite, declared range, enforced by
+        /* every value an importer can set has a finite, declared range, enforced by
          * fmi2SetXXX and on every restored state from this one row */
         if ((v->causality == FMU_CAUS_parameter || v->causality == FMU_CAUS_input) &&
             !(isfinite(v->min) && isfinite(v->max) && v->min <= v->max)) {

@@ -1,12 +1,12 @@
 /*
  * closed_loop_harness.c — the floor of the fmpy master's cost: a minimal C master that loads the
- * built FMUs (dlopen of their binaries) and steps them exactly as python/ejcosim/master.py does,
+ * built FMUs (dlopen of their binaries) and steps them exactly as the master (ejcosim.master) does,
  * with the same FMI calls in the same order on the same value references (`make bench` runs both
- * in one process run, interleaved, and prints the ratio; tests/test_master_loop.py checks that
+ * in one process run, interleaved, and prints the ratio; tests/test_master_loops.py checks that
  * both give bit-identical results).
  *
  * usage: closed_loop_harness PLAN OUT [REPEAT]
- *   PLAN  a plan written by ejcosim.master.Master.write_plan (text, whitespace separated):
+ *   PLAN  a plan written by ejcosim.master.harness.write_plan (text, whitespace separated):
  *           ncomp algorithm(0 Gauss-Seidel, 1 Jacobi) clock(0 float, 1 ns, 2 accumulated) t0 h
  *           nsteps ncols
  *         then per component, in step order:
@@ -172,17 +172,30 @@ static void transfer_initial(Comp *comp, int i, double t)
     if (c->nin && c->set(c->c, c->in_vr, c->nin, c->in_val) > fmi2Warning) fail(c, "fmi2SetReal", t);
 }
 
-/** Step k's inputs of component i (with the recorded outputs fetched along), one fmi2SetReal. */
-static void transfer(Comp *comp, int i, long k, double t)
+/** Component i's input row of step k. */
+static double *input_row(Comp *comp, int i, long k)
 {
     Comp *c = &comp[i];
-    double *row = c->hbuf + (c->hist ? (size_t)k * (size_t)c->width : 0);
+    return c->hbuf + (c->hist ? (size_t)k * (size_t)c->width : 0);
+}
+
+/** Step k's outputs of component i's sources into its input row (with the recorded outputs fetched along). */
+static void fetch(Comp *comp, int i, long k, double t)
+{
+    Comp *c = &comp[i];
+    double *row = input_row(comp, i, k);
     int g;
     for (g = 0; g < c->ng; g++) {
         Comp *s = &comp[c->g[g].src];
         if (s->get(s->c, c->g[g].vr, c->g[g].n, row + c->g[g].off) > fmi2Warning) fail(s, "fmi2GetReal", t);
     }
-    if (c->nin && c->set(c->c, c->in_vr, c->nin, row) > fmi2Warning) fail(c, "fmi2SetReal", t);
+}
+
+/** Step k's inputs of component i from its input row: one fmi2SetReal. */
+static void put(Comp *comp, int i, long k, double t)
+{
+    Comp *c = &comp[i];
+    if (c->nin && c->set(c->c, c->in_vr, c->nin, input_row(comp, i, k)) > fmi2Warning) fail(c, "fmi2SetReal", t);
 }
 
 /** Recorded outputs of every component into row `row` of the result. */
@@ -353,13 +366,16 @@ int main(int argc, char **argv)
                 Comp *c = &comp[ev[e].comp];
                 if (c->set(c->c, &ev[e].vr, 1, &ev[e].value) > fmi2Warning) fail(c, "fmi2SetReal (stimulus)", t);
             }
-            if (alg == 1) { /* Jacobi: all inputs from the outputs at t, then all step */
-                for (i = 0; i < nc; i++) transfer(comp, i, k, t);
-                for (i = 0; i < nc; i++)
+            if (alg == 1) { /* Jacobi: every output at t read before any input is set, then set and step */
+                for (i = 0; i < nc; i++) fetch(comp, i, k, t);
+                for (i = 0; i < nc; i++) {
+                    put(comp, i, k, t);
                     if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
+                }
             } else { /* Gauss-Seidel: each takes the latest outputs just before its own step */
                 for (i = 0; i < nc; i++) {
-                    transfer(comp, i, k, t);
+                    fetch(comp, i, k, t);
+                    put(comp, i, k, t);
                     if (comp[i].step(comp[i].c, t, hk, fmi2True) > fmi2Warning) fail(&comp[i], "fmi2DoStep", t);
                 }
             }

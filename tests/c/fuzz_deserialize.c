@@ -2,7 +2,7 @@
  * fuzz_deserialize.c — libFuzzer target for fmi2DeSerializeFMUstate and fmi2SetFMUstate of one
  * FMU, built with clang -fsanitize=fuzzer and the complete sanitizer set (Makefile SANITIZERS:
  * address, undefined, float-cast-overflow, float-divide-by-zero) against the FMU's sources
- * (tests/test_fuzz.py, `make fuzz`).
+ * (tests/test_fmu_fuzz.py, `make fuzz`).
  *
  * Input: byte 0 chooses the interpretation. Odd: the rest is the serialized state itself (any
  * length). Even: a base state (taken in one of the five FMI states, byte 0 / 2 mod 5) patched by

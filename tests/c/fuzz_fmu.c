@@ -1,6 +1,6 @@
 /*
  * fuzz_fmu.c — a seeded fuzz campaign over the FMI 2.0 API of one FMU, linked directly with the
- * FMU's sources and built with the complete sanitizer set (Makefile SANITIZERS; tests/test_fuzz.py, `make fuzz`).
+ * FMU's sources and built with the complete sanitizer set (Makefile SANITIZERS; tests/test_fmu_fuzz.py, `make fuzz`).
  *
  *   sequences  random FMI call sequences with hostile arguments: extreme and non-finite values
  *              (±DBL_MAX, 1e300, 5e-324, NaN, ±inf, each table row's min/max and just outside),
@@ -253,7 +253,7 @@ static void get_all(Shadow *sh, double *buf)
 
 /* ---------------------------------------------------------------- one random call */
 
-/** The FMU's documented maximum step (FUZZ_BASELINE: building against sources from before issue 11,
+/** The FMU's documented maximum step (FUZZ_BASELINE: building against older sources
  *  whose ModelInfo has no max_step, to show what the campaign finds there). */
 #ifdef FUZZ_BASELINE
 #define FUZZ_MAX_STEP 1.0
