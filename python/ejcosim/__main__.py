@@ -1,7 +1,7 @@
-"""``python -m ejcosim``: see :mod:`ejcosim.cli`."""
+"""``python -m ejcosim``: see :mod:`ejcosim.cli.main`."""
 
 import sys
 
-from .cli import main
+from ejcosim.cli.main import main
 
 sys.exit(main())

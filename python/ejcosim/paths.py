@@ -1,21 +1,24 @@
 """Where ejcosim finds its FMUs, SSP sources and caches — the one place that knows the layout.
 
 Resolution order for each location: an explicit argument (a command-line option), then an
-environment variable, then the source checkout the package runs from (if it runs from one).
+environment variable, then the files an installed wheel carries (``<package>/data/``, see
+:data:`PACKAGED`), then the source checkout the package runs from (the developer's fallback).
 
-- built FMUs (``*.fmu``): ``fmu_dir(path)``, ``$EJCOSIM_FMU_DIR``, ``<checkout>/fmus``; the FMI 3.0
-  variants in its subfolder ``fmi3/`` (``fmu_path(model, fmi="3")``);
+- built FMUs (``*.fmu``): ``fmu_dir(path)``, ``$EJCOSIM_FMU_DIR``, ``<package>/data/fmus``,
+  ``<checkout>/fmus``; the FMI 3.0 variants in its subfolder ``fmi3/`` (``fmu_path(model, fmi="3")``);
 - SSP sources (``*.ssd``, ``parameters/*.ssv``): ``ssp_dir(path)``, ``$EJCOSIM_SSP_DIR``,
-  ``<checkout>/ssp``; one parameter set: ``parameter_set(name)``;
+  ``<package>/data/ssp``, ``<checkout>/ssp``; one parameter set: ``parameter_set(name)``;
 - caches (compiled simulators, …): ``cache_dir(path)``, ``$EJCOSIM_CACHE_DIR``,
   ``$XDG_CACHE_HOME/ejcosim`` or ``~/.cache/ejcosim`` (never the checkout);
 - the paper's transcribed tables and test vectors (``tv800_params.json``, …):
-  ``reference_dir(path)``, ``$EJCOSIM_REFERENCE_DIR``, ``<checkout>/docs/reference``;
+  ``reference_dir(path)``, ``$EJCOSIM_REFERENCE_DIR``, ``<package>/data/reference``,
+  ``<checkout>/docs/reference``;
 - sources that only a checkout has (``fmu_src/``, ``Makefile``, ``tests/c``), for the build
   tools (code generation, benchmarks): ``source_path(*parts)``, which refuses outside a checkout.
 
-An installed package (``pip install .``) outside a checkout has no checkout default: it needs
-the option or the environment variable, and says so in the error.
+A wheel (``make dist``) carries the FMUs, the SSP sources and the reference data, so an installed
+package needs neither option nor variable. A checkout and an editable install (``make setup``)
+have no ``data/`` folder and use the checkout's files.
 """
 
 from __future__ import annotations
@@ -23,14 +26,23 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .errors import EjcosimError
+from ejcosim.errors import EjcosimError
 
-__all__ = ["FMI_VERSIONS", "PathsError", "cache_dir", "checkout_root", "fmu_dir", "fmu_path", "parameter_set",
-           "reference_dir", "source_path", "ssp_dir"]
+__all__ = ["FMI_VERSIONS", "PACKAGED", "PathsError", "cache_dir", "checkout_root", "fmu_dir", "fmu_path",
+           "packaged_root", "parameter_set", "reference_dir", "source_path", "ssp_dir"]
 
 
 #: The FMI versions of the built FMUs and their subfolder of :func:`fmu_dir`.
 FMI_VERSIONS = {"2": "", "3": "fmi3"}
+
+#: What a wheel carries in ``<package>/data/``: per location (its subfolder there), the folder of a
+#: source checkout it comes from and the files of that folder (glob patterns); setup.py copies
+#: them at the wheel's build, after ``make fmus``.
+PACKAGED = {
+    "fmus": ("fmus", ("*.fmu", "fmi3/*.fmu")),
+    "ssp": ("ssp", ("*.ssd", "parameters/*.ssv", "parameters/*.md")),  # .md: the nominal set's bodies
+    "reference": ("docs/reference", ("*.json",)),
+}
 
 
 class PathsError(EjcosimError, FileNotFoundError):
@@ -44,21 +56,33 @@ def checkout_root() -> Path | None:
     return root if (root / "fmu_src").is_dir() and (root / "Makefile").is_file() else None
 
 
-def _resolve(path: str | os.PathLike[str] | None, env: str, sub: str, what: str) -> Path:
-    """Argument, then environment variable ``env``, then ``<checkout>/sub``."""
+def packaged_root() -> Path | None:
+    """The folder of the files an installed wheel carries (``<package>/data``, laid out as
+    :data:`PACKAGED`), or None for a source checkout or an editable install."""
+    d = Path(__file__).resolve().parent / "data"
+    return d if d.is_dir() else None
+
+
+def _resolve(path: str | os.PathLike[str] | None, env: str, key: str, what: str) -> Path:
+    """Argument, then environment variable ``env``, then the wheel's ``data/key``, then the
+    checkout's folder of ``key`` (:data:`PACKAGED`)."""
     if path is not None:
         return Path(path)
     if os.environ.get(env):
         return Path(os.environ[env])
+    data = packaged_root()
+    if data is not None and (data / key).is_dir():
+        return data / key
     root = checkout_root()
     if root is None:
-        raise PathsError(f"no {what}: ejcosim is not running from a source checkout; give the folder with "
-                         f"the command's option or the environment variable {env}")
-    return root / sub
+        raise PathsError(f"no {what}: this ejcosim is neither a wheel with its files nor a source checkout; "
+                         f"give the folder with the command's option or the environment variable {env}")
+    return root / PACKAGED[key][0]
 
 
 def fmu_dir(path: str | os.PathLike[str] | None = None) -> Path:
-    """Folder of the built FMUs: ``path``, else ``$EJCOSIM_FMU_DIR``, else ``<checkout>/fmus``."""
+    """Folder of the built FMUs: ``path``, else ``$EJCOSIM_FMU_DIR``, else the wheel's
+    ``data/fmus``, else ``<checkout>/fmus``."""
     return _resolve(path, "EJCOSIM_FMU_DIR", "fmus", "FMU folder")
 
 
@@ -76,7 +100,8 @@ def fmu_path(model: str, path: str | os.PathLike[str] | None = None, fmi: str = 
 
 
 def ssp_dir(path: str | os.PathLike[str] | None = None) -> Path:
-    """Folder of the SSP sources: ``path``, else ``$EJCOSIM_SSP_DIR``, else ``<checkout>/ssp``."""
+    """Folder of the SSP sources: ``path``, else ``$EJCOSIM_SSP_DIR``, else the wheel's ``data/ssp``,
+    else ``<checkout>/ssp``."""
     return _resolve(path, "EJCOSIM_SSP_DIR", "ssp", "SSP folder")
 
 
@@ -106,9 +131,9 @@ def cache_dir(path: str | os.PathLike[str] | None = None) -> Path:
 
 def reference_dir(path: str | os.PathLike[str] | None = None) -> Path:
     """Folder of the paper's transcribed tables (``tv800_params.json``) and the independent test
-    vectors (``tv800_test_vectors.json``): ``path``, else ``$EJCOSIM_REFERENCE_DIR``, else
-    ``<checkout>/docs/reference``."""
-    return _resolve(path, "EJCOSIM_REFERENCE_DIR", "docs/reference", "reference-data folder")
+    vectors (``tv800_test_vectors.json``): ``path``, else ``$EJCOSIM_REFERENCE_DIR``, else the
+    wheel's ``data/reference``, else ``<checkout>/docs/reference``."""
+    return _resolve(path, "EJCOSIM_REFERENCE_DIR", "reference", "reference-data folder")
 
 
 def source_path(*parts: str) -> Path:

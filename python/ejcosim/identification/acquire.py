@@ -27,15 +27,14 @@ from typing import Any
 import numpy as np
 import scipy.signal as sig
 
-from .. import paths
-from ..fmu import FMU
-from ..master import default_system
-from ..model.geometry import N_G as _N_G
-from ..model.resonances import ID_POSTURE
-from ..names import EJR, MC, TG
-from .data import NJ, Log
-
-TS = 0.00025  #: control period of the robot (s)
+from ejcosim import paths
+from ejcosim.constants import STEP
+from ejcosim.identification.data import NJ, IdentificationError, Log
+from ejcosim.master.fmu import FMU, FMUError
+from ejcosim.model.geometry import N_G as _N_G
+from ejcosim.model.resonances import ID_POSTURE
+from ejcosim.names import EJR, MC, TG
+from ejcosim.system.paper import default_system
 
 
 @dataclass(frozen=True)
@@ -62,14 +61,14 @@ class Drive:
         except KeyError as err:
             raise KeyError(f"{where}: drive data {err} missing (n_G and e, 6 values each)") from None
         if len(n_g) != NJ or len(e) != NJ:
-            raise ValueError(f"{where}: n_G and e need {NJ} values each")
+            raise IdentificationError(f"{where}: n_G and e need {NJ} values each")
         k_g = tuple(float(x) for x in values.get("k_G_drive", cls.k_G))
         return cls(n_g, e, k_g)
 
     @classmethod
     def from_ssv(cls, path: str | Path) -> Drive:
         """n_G and e of a parameter set (.ssv)."""
-        from ..model.paramsets import read_ssv
+        from ejcosim.model.paramsets import read_ssv
 
         p = read_ssv(path)
         return cls(tuple(p.array("n_G")), tuple(p.array("e")))
@@ -82,8 +81,9 @@ class Drive:
 def controller_parameters(overrides: Mapping[str, Any] | None = None,
                           fmu_dir: str | Path | None = None) -> dict[str, Any]:
     """The parameters of the controller that runs an experiment: read back from the
-    MotionController FMU with the experiment's overrides set (:func:`ejcosim.control_law.read_parameters`)."""
-    from ..control_law import read_parameters
+    MotionController FMU with the experiment's overrides set
+    (:func:`ejcosim.model.control_law.read_parameters`)."""
+    from ejcosim.model.control_law import read_parameters
 
     with FMU(fmu_path(MC, fmu_dir)) as f:
         f.set(dict(overrides or {}))
@@ -147,7 +147,7 @@ def step1_posture(joint: int) -> np.ndarray:
     """The motor posture (rad, link side) of joint ``joint``'s (1-based) PRBS test: the paper's
     ``ID_POSTURE`` (joint 2 at 90°), the wrist joints 4 and 6 at :data:`WRIST_POSTURE`."""
     if not 1 <= joint <= NJ:
-        raise ValueError(f"joint must be 1..{NJ}, got {joint}")
+        raise IdentificationError(f"joint must be 1..{NJ}, got {joint}")
     return (WRIST_POSTURE if joint in WRIST_JOINTS else ID_POSTURE).copy()
 
 
@@ -183,7 +183,7 @@ def prbs_experiment(
     meta = dict(logs[0].meta)
     meta["segments"] = [k * logs[0].n for k in range(segments)]
     meta["seed"] = seed
-    return Log(TS, {s: np.concatenate([lg[s] for lg in logs]) for s in ("u", "theta_M")}, meta)
+    return Log(STEP, {s: np.concatenate([lg[s] for lg in logs]) for s in ("u", "theta_M")}, meta)
 
 
 def prbs_record(
@@ -210,7 +210,7 @@ def prbs_record(
     j = joint - 1
     q0 = step1_posture(joint) if q0 is None else q0
     amp = PRBS_AMPLITUDE[j] if amplitude is None else amplitude
-    n = int(round(duration / TS))
+    n = int(round(duration / STEP))
     brake = [True] * NJ
     brake[j] = False
     with FMU(fmu_path(fmu_dir=fmu_dir)) as f:
@@ -220,7 +220,7 @@ def prbs_record(
         u_hold = np.where(np.arange(NJ) == j, hold, 0.0)
         excitation = prbs(n, clock, amp, seed=seed)
         if highpass > 0:  # remove the PRBS's low-frequency content: it only makes the joint drift
-            bh, ah = sig.butter(2, highpass, "highpass", fs=1 / TS)
+            bh, ah = sig.butter(2, highpass, "highpass", fs=1 / STEP)
             excitation = sig.lfilter(bh, ah, excitation)
         lib, comp = f.slave.dll, ctypes.c_void_p(f.slave.component)
         step = type(lib.fmi2DoStep)(("fmi2DoStep", lib))
@@ -231,19 +231,19 @@ def prbs_record(
         uu = (ctypes.c_double * NJ)(*u_hold)
         th = np.zeros((n, NJ))
         row = (ctypes.c_double * NJ)()
-        six, ch, one, ct = ctypes.c_size_t(NJ), ctypes.c_double(TS), ctypes.c_int(1), ctypes.c_double()
+        six, ch, one, ct = ctypes.c_size_t(NJ), ctypes.c_double(STEP), ctypes.c_int(1), ctypes.c_double()
         u_log = np.tile(u_hold, (n, 1))
         u_log[:, j] += excitation
         for k in range(n):
             if getr(comp, vr_th, six, row) != 0:
-                raise RuntimeError(f"fmi2GetReal failed: {f.messages[-1:]}")
+                raise FMUError(f"fmi2GetReal failed: {f.messages[-1:]}")
             th[k] = row[:]
             uu[j] = u_log[k, j]
             if setr(comp, vr_u, six, uu) != 0:
-                raise RuntimeError(f"fmi2SetReal failed: {f.messages[-1:]}")
-            ct.value = k * TS
+                raise FMUError(f"fmi2SetReal failed: {f.messages[-1:]}")
+            ct.value = k * STEP
             if step(comp, ct, ch, one) != 0:
-                raise RuntimeError(f"fmi2DoStep failed at t = {k * TS:.4f} s: {f.messages[-1:]}")
+                raise FMUError(f"fmi2DoStep failed at t = {k * STEP:.4f} s: {f.messages[-1:]}")
     th = sensor.apply(th, stream=1000 * seed + joint)
     meta = {
         "kind": "prbs",
@@ -258,7 +258,7 @@ def prbs_record(
         "noise_std": sensor.noise_std,
         **drive.meta(),
     }
-    return Log(TS, {"u": u_log, "theta_M": th}, meta)
+    return Log(STEP, {"u": u_log, "theta_M": th}, meta)
 
 
 def _closed_loop(
@@ -282,7 +282,7 @@ def _closed_loop(
     # measured, the reference it used and the command it computed.
     sig = {"theta_M": sig["theta_M"][:-1], "u": sig["u"][1:], "q_ref": sig["q_ref"][1:]}
     sig["theta_M"] = sensor.apply(sig["theta_M"], stream)
-    return Log(TS, sig, meta)
+    return Log(STEP, sig, meta)
 
 
 def servo_parameters(q0: Sequence[float], sensor: Sensor, ff1: bool) -> dict[str, dict[str, Any]]:

@@ -39,13 +39,19 @@ from typing import Any
 
 import numpy as np
 
-from ..archives import LIMITS, read_file
-from ..errors import EjcosimError
+from ejcosim.errors import EjcosimError
+from ejcosim.formats.limits import LIMITS, read_file
 
 NJ = 6
 #: Signals of a log, in CSV column order.
 SIGNALS: tuple[str, ...] = ("u", "theta_M", "q_ref")
 MAGIC = "# ejcosim-log "
+
+
+class IdentificationError(EjcosimError, ValueError):
+    """The identification cannot go on with the data or settings it was given (too few
+    equations, no resonance found, a covariance file that is not one); the message names the
+    step, the joint or the file."""
 
 
 class LogError(EjcosimError, ValueError):

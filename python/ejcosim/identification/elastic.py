@@ -50,13 +50,14 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .. import control_law as cl
-from ..model import symbolic
-from ..model.geometry import JOINT_LIMITS, NJ
-from ..model.parameters import ALL_BASE_NAMES
-from ..model.paramsets import PlantParameters
-from . import simulator as sm
-from .data import Log
+from ejcosim.identification import simulator as sm
+from ejcosim.identification.data import IdentificationError, Log
+from ejcosim.model import control_law as cl
+from ejcosim.model import symbolic
+from ejcosim.model.consistency import Consistency
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import PlantParameters
 
 R_WEIGHT = 0.1  #: r of eq. (7)
 
@@ -80,7 +81,7 @@ def experiments_from_logs(logs: dict[str, Log]) -> list[Experiment]:
         if log.kind != "step":
             continue
         if "q_ref" not in log.signals:
-            raise ValueError(f"{name}: a step log needs the reference q_ref[1..6]")
+            raise IdentificationError(f"{name}: a step log needs the reference q_ref[1..6]")
         n_g = np.asarray(log.meta["n_G"], float)
         out.append(
             Experiment(
@@ -93,7 +94,7 @@ def experiments_from_logs(logs: dict[str, Log]) -> list[Experiment]:
             )
         )
     if not out:
-        raise ValueError("no step-response logs")
+        raise IdentificationError("no step-response logs")
     return out
 
 
@@ -254,38 +255,8 @@ class Objective:
 # ----------------------------------------------------------------------------- consistency
 
 
-def workspace_postures(n_random: int = 3000, seed: int = 7) -> np.ndarray:
-    """The plant FMU's check grid (1875 postures) plus random ones within the joint limits (rad).
-    M_L does not depend on q1."""
-    f = [0.0, 0.25, 0.5, 0.75, 1.0]
-    lo, hi = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
-    grid = []
-    for a in f:
-        for b in f:
-            for c in f:
-                for d in f:
-                    for e in (0.0, 0.5, 1.0):
-                        x = np.array([0.0, a, b, c, d, e])
-                        q = lo + x * (hi - lo)
-                        q[0] = 0.0
-                        grid.append(q)
-    rng = np.random.default_rng(seed)
-    rand = lo + rng.random((n_random, NJ)) * (hi - lo)
-    return np.vstack([grid, rand])
 
 
-class Consistency:
-    """Smallest eigenvalue of M_L over :func:`workspace_postures` for a link parameter vector."""
-
-    def __init__(self, postures: np.ndarray | None = None) -> None:
-        self.q = workspace_postures() if postures is None else postures
-        self.f = symbolic.functions()["mass"].map(len(self.q))
-
-    def min_eig(self, pi: np.ndarray) -> tuple[float, np.ndarray]:
-        m = np.asarray(self.f(self.q.T, pi)).reshape(NJ, len(self.q), NJ).transpose(1, 0, 2)
-        ev = np.linalg.eigvalsh(m)[:, 0]
-        k = int(np.argmin(ev))
-        return float(ev[k]), self.q[k]
 
 
 def _pi_with(pi: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -318,7 +289,7 @@ def raise_zz(pi: np.ndarray, p: np.ndarray, cons: Consistency, margin: float,
             gains.append(float(v[:, 0] @ dm @ v[:, 0]))
         k = int(np.argmax(gains))
         if gains[k] <= 0:
-            raise ValueError("no ZZ term raises the smallest eigenvalue of M_L")
+            raise IdentificationError("no ZZ term raises the smallest eigenvalue of M_L")
         q[k] += 1.2 * (margin - w[0]) / gains[k]
         lam, qw = cons.min_eig(_pi_with(pi, q))
     return q, lam
@@ -410,7 +381,7 @@ def write_covariance(path: Path, cov: np.ndarray) -> Path:
     """The covariance of log p as CSV: a header ``name,`` + :data:`~.simulator.P_NAMES`, then one
     row per parameter (its name, then its row); complete or not written."""
     if cov.shape != (sm.NP, sm.NP) or not np.all(np.isfinite(cov)):
-        raise ValueError(f"{path}: the covariance must be finite {sm.NP} x {sm.NP}")
+        raise IdentificationError(f"{path}: the covariance must be finite {sm.NP} x {sm.NP}")
     lines = [",".join(("name", *sm.P_NAMES))]
     lines += [",".join((n, *(repr(float(x)) for x in row))) for n, row in zip(sm.P_NAMES, cov, strict=True)]
     tmp = path.with_suffix(".csv.tmp")
@@ -425,21 +396,22 @@ def read_covariance(path: Path) -> np.ndarray:
     try:
         rows = [ln.split(",") for ln in path.read_text().splitlines() if ln.strip()]
     except OSError as e:
-        raise ValueError(f"{path}: cannot be read: {e.strerror}") from None
+        raise IdentificationError(f"{path}: cannot be read: {e.strerror}") from None
     if not rows or tuple(rows[0][1:]) != sm.P_NAMES or len(rows) != sm.NP + 1:
-        raise ValueError(f"{path}: expected a header 'name,' + the {sm.NP} step-4 parameter names and one "
+        raise IdentificationError(
+            f"{path}: expected a header 'name,' + the {sm.NP} step-4 parameter names and one "
                          "row per parameter")
     try:
         cov = np.array([[float(x) for x in r[1:]] for r in rows[1:]])
     except ValueError:
-        raise ValueError(f"{path}: a value is not a number") from None
+        raise IdentificationError(f"{path}: a value is not a number") from None
     names = [r[0] for r in rows[1:]]
     if tuple(names) != sm.P_NAMES or cov.shape != (sm.NP, sm.NP):
-        raise ValueError(f"{path}: the rows must be the {sm.NP} step-4 parameters in header order")
+        raise IdentificationError(f"{path}: the rows must be the {sm.NP} step-4 parameters in header order")
     if not np.all(np.isfinite(cov)) or np.max(np.abs(cov - cov.T)) > 1e-9 * max(np.max(np.abs(cov)), 1e-300):
-        raise ValueError(f"{path}: the covariance is not finite and symmetric")
+        raise IdentificationError(f"{path}: the covariance is not finite and symmetric")
     if np.min(np.linalg.eigvalsh(cov)) < -1e-9 * np.max(np.abs(cov)):
-        raise ValueError(f"{path}: the covariance is not positive semi-definite")
+        raise IdentificationError(f"{path}: the covariance is not positive semi-definite")
     return cov
 
 
@@ -502,7 +474,8 @@ def fit(
         cost, h, g, n_res = obj(p_of(z), sens=True)
         cost0 = cost
         if not (np.isfinite(cost) and np.all(np.isfinite(h)) and np.all(np.isfinite(g))):
-            raise ValueError("step 4: the simulated step responses of the start set (step 3) are not finite "
+            raise IdentificationError(
+                "step 4: the simulated step responses of the start set (step 3) are not finite "
                              "(E_V = nan or inf): the start is not a usable model")
         # weak prior: z ~ N(0, prior²) around the step-3 values, in the units of E_V (s² = the
         # start's residual variance); it only holds the directions the data do not determine

@@ -23,14 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from ..model.geometry import NJ
-from ..model.linear import linear_plant
-from ..model.paramsets import PlantParameters
-from ..model.resonances import JointFRF, joint_frf, paper_frequencies
-from . import elastic, rigid, validate
-from . import simulator as sm
-from .frf import nearest
-from .pipeline import Result
+from ejcosim.identification import elastic, rigid, validate
+from ejcosim.identification import simulator as sm
+from ejcosim.identification.frf import nearest
+from ejcosim.identification.pipeline import Result
+from ejcosim.model.geometry import NJ
+from ejcosim.model.linear import linear_plant
+from ejcosim.model.paramsets import PlantParameters, fmu_values
+from ejcosim.model.resonances import JointFRF, joint_frf, paper_frequencies
 
 #: Step 2: a parameter is well excited if its relative standard deviation is at most this …
 WELL_EXCITED_STD = 0.01
@@ -120,8 +120,8 @@ class Evaluation:
 def plant_posture(fmu_dir: str | Path | None, q0: np.ndarray,
                   robot: dict[str, Any] | None = None) -> np.ndarray:
     """The plant's sagged link posture with all motors braked at q0 (for its linearisation)."""
-    from ..fmu import FMU
-    from .acquire import fmu_path
+    from ejcosim.identification.acquire import fmu_path
+    from ejcosim.master.fmu import FMU
 
     with FMU(fmu_path(fmu_dir=fmu_dir)) as f:
         f.initialize(q0=list(q0), brake=[True] * 6, **(robot or {}))
@@ -150,7 +150,7 @@ def gear_mode(truth: PlantParameters, q: np.ndarray, joint: int) -> tuple[float,
     (f_Z, Hz), and the damping ratio of the damped linearisation's mode nearest f_P."""
     import scipy.linalg as sla
 
-    from ..model.resonances import system_matrices
+    from ejcosim.model.resonances import system_matrices
 
     j = joint - 1
     mm, kk = system_matrices(truth, q, (j,))
@@ -169,8 +169,8 @@ def gear_mode(truth: PlantParameters, q: np.ndarray, joint: int) -> tuple[float,
 
 def _unseen(res: Result, ev: Evaluation) -> None:
     """Evidence for every tested joint without an own anti-resonance (step 3's 'k_G given')."""
-    from .frf import read_extrema
-    from .initial import joint_frequencies
+    from ejcosim.identification.frf import read_extrema
+    from ejcosim.identification.initial import joint_frequencies
 
     jf = joint_frequencies(res.frfs, coupled=res.initial_paper.coupled)
     for j in sorted(res.frfs):
@@ -229,7 +229,7 @@ def simulate_steps(res: Result, params: PlantParameters,
 
 
 def _step1(res: Result, ev: Evaluation) -> None:
-    from .initial import joint_frequencies
+    from ejcosim.identification.initial import joint_frequencies
 
     if ev.truth is not None:
         for j, r in sorted(res.frfs.items()):
@@ -288,9 +288,9 @@ def _validation(res: Result, ev: Evaluation, say) -> None:
     ev.checks.step4_cross_rms = max(v["rel_rms"] for v in ev.cross.values())
     say("evaluation: TVFB with the identified set")
     # the controller's model set to the true robot (the FMU's own defaults if it plays itself)
-    true_model = validate.fmu_values(ev.truth) if (cfg.robot and ev.truth is not None) else None
+    true_model = fmu_values(ev.truth) if (cfg.robot and ev.truth is not None) else None
     ev.tvfb_true = validate.tvfb_reduction(true_model, fmu_dir=cfg.fmu_dir, robot=cfg.robot)
-    ev.tvfb_identified = validate.tvfb_reduction(validate.fmu_values(final), fmu_dir=cfg.fmu_dir,
+    ev.tvfb_identified = validate.tvfb_reduction(fmu_values(final), fmu_dir=cfg.fmu_dir,
                                                  robot=cfg.robot)
     ev.checks.tvfb_true_db = ev.tvfb_true["db_1"]
     ev.checks.tvfb_identified_db = ev.tvfb_identified["db_1"]

@@ -26,11 +26,12 @@ import casadi as ca
 import numpy as np
 import scipy.optimize as so
 
-from ..model import symbolic
-from ..model.geometry import FLANGE_TCP, JOINT_LIMITS, NJ
-from ..model.resonances import ID_POSTURE
-from . import rigid
-from .blas import one_blas_thread
+from ejcosim.constants import FLANGE_TCP
+from ejcosim.identification import rigid
+from ejcosim.identification.blas import one_blas_thread
+from ejcosim.model import symbolic
+from ejcosim.model.geometry import JOINT_LIMITS, NJ
+from ejcosim.model.resonances import ID_POSTURE
 
 NH = 5  #: harmonics per joint
 #: Default limits (link side): excursion (rad), speed (rad/s: 250 rad/s at the motor) and

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
-from .data import Log
+from ejcosim.identification.data import IdentificationError, Log
 
 
 @dataclass
@@ -123,7 +123,7 @@ def arx_fit(
     phi = np.vstack([p[0] for p in parts])
     target = np.concatenate([p[1] for p in parts])
     if len(target) < 4 * (na + nb):
-        raise ValueError(f"ARX({na}, {nb}): {len(target)} equations are too few")
+        raise IdentificationError(f"ARX({na}, {nb}): {len(target)} equations are too few")
     normal = [_normal_equations(a, b, na, nb, nk) for a, b in zip(ys, us, strict=True)]
     gram = sum(g for g, _ in normal)
     rhs = sum(r for _, r in normal)
@@ -260,7 +260,7 @@ def identify_frf(
     module docstring). ``rates``: the further decimations a detected frequency may be read at
     (each ARX(order) too); () reads every frequency at ``decimate``."""
     if log.kind != "prbs":
-        raise ValueError(f"expected a PRBS log, got kind {log.kind!r}")
+        raise IdentificationError(f"expected a PRBS log, got kind {log.kind!r}")
     j = int(log.meta["joint"]) - 1
     us, ys, dt = _records(log, decimate)
     model = arx_fit(ys, us, order, order, 1, dt)

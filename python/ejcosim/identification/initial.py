@@ -27,12 +27,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model import symbolic
-from ..model.geometry import GRAVITY, NJ
-from ..model.parameters import ALL_BASE_NAMES
-from ..model.paramsets import PlantParameters
-from .frf import FRFResult
-from .rigid import RigidResult, link_parameters
+from ejcosim.constants import GRAVITY
+from ejcosim.identification.data import IdentificationError
+from ejcosim.identification.frf import FRFResult
+from ejcosim.identification.rigid import RigidResult, link_parameters
+from ejcosim.model import symbolic
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import PlantParameters
 
 #: ZZ base parameter of each joint's own link (the 6 link terms step 4 adjusts).
 ZZ_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
@@ -179,14 +181,15 @@ def initial_parameters(
         if np.isfinite(fr.f_P[i]):
             j_m[i] = m_ii[i] * (fr.f_Z[i] / fr.f_P[i]) ** 2
         else:
-            raise ValueError(f"joint {i + 1}: step 1 found no resonance f_P; IA{i + 1} cannot be separated")
+            raise IdentificationError(
+                f"joint {i + 1}: step 1 found no resonance f_P; IA{i + 1} cannot be separated")
     j_l = m_ii - j_m
     k_g = wz**2 * j_l
     unseen = ~np.isfinite(fr.f_Z)
     if unseen.any():
         if k_G_given is None:
             joints = (np.flatnonzero(unseen) + 1).tolist()
-            raise ValueError(f"joint(s) {joints}: step 1 found no anti-resonance "
+            raise IdentificationError(f"joint(s) {joints}: step 1 found no anti-resonance "
                              "and the drive data give no k_G")
         k_g = np.where(unseen, np.asarray(k_G_given, float), k_g)
     pi_link["ZZR1"] -= j_m[0]
@@ -239,7 +242,7 @@ def _model_frequencies(
 ) -> tuple[np.ndarray, dict[int, np.ndarray]]:
     import scipy.linalg as sla
 
-    from ..model.resonances import _signed_hz, system_matrices  # the package's linearisation
+    from ejcosim.model.resonances import _signed_hz, system_matrices  # the package's linearisation
 
     mm, kk = system_matrices(p, q, ())
     zeros = _signed_hz(sla.eigh(kk, mm, eigvals_only=True))

@@ -26,11 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from ..model.resonances import ID_POSTURE
-from . import acquire, elastic, excitation, frf, initial, rigid
-from . import simulator as sm
-from .blas import one_blas_thread
-from .data import Log, read_logs, write_logs
+from ejcosim.identification import acquire, elastic, excitation, frf, initial, rigid
+from ejcosim.identification import simulator as sm
+from ejcosim.identification.blas import one_blas_thread
+from ejcosim.identification.data import IdentificationError, Log, read_logs, write_logs
+from ejcosim.model.consistency import Consistency
+from ejcosim.model.resonances import ID_POSTURE
 
 
 @dataclass
@@ -115,8 +116,8 @@ def design_cached(cfg: Config) -> excitation.Design:
     import hashlib
     import json
 
-    from .. import paths
-    from ..model import symbolic
+    from ejcosim import paths
+    from ejcosim.model import symbolic
 
     h = hashlib.sha256()
     for f in (Path(excitation.__file__), Path(symbolic.__file__)):
@@ -210,12 +211,12 @@ def _consistent(init: initial.InitialResult, qs: list[np.ndarray], say: Callable
     amount (:func:`.elastic.raise_zz`, over the workspace postures)."""
     from dataclasses import replace as dc_replace
 
-    from ..model.linear import link_matrices
+    from ejcosim.model.linear import link_matrices
 
     p = init.params
     if all(np.linalg.eigvalsh(link_matrices(p.pi_vector(), q)[0])[0] > 0 for q in qs):
         return init
-    cons = elastic.Consistency()
+    cons = Consistency()
     pv, lam = elastic.raise_zz(p.pi_vector(), elastic.p_vector(p), cons, margin)
     say(f"step 3: M_L of step 2's link model not positive definite at a step-1 posture: ZZ terms raised "
         f"where M_L needs it (smallest eigenvalue over the workspace {lam:.3g} kg m²)")
@@ -315,7 +316,7 @@ def run(
     exc = [lg for lg in logs.values() if lg.kind == "excitation"]
     steps = {k: lg for k, lg in logs.items() if lg.kind == "step"}
     if not prbs or not exc or not steps:
-        raise ValueError(
+        raise IdentificationError(
             "the logs must include PRBS (step 1), excitation (step 2) and velocity-step (step 4) "
             f"experiments; got kinds {sorted({lg.kind for lg in logs.values()})}"
         )

@@ -29,14 +29,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..model.geometry import NJ, forward_kinematics  # noqa: E402
-from ..model.linear import linear_plant  # noqa: E402
-from ..model.parameters import PRODUCT_NAMES  # noqa: E402
-from ..model.paramsets import PlantParameters, write_ssv  # noqa: E402
-from ..model.resonances import PAPER_FREQUENCIES  # noqa: E402
-from . import elastic, rigid  # noqa: E402
-from . import simulator as sm  # noqa: E402
-from .evaluate import (  # noqa: E402
+from ejcosim.identification import elastic, rigid  # noqa: E402
+from ejcosim.identification import simulator as sm  # noqa: E402
+from ejcosim.identification.evaluate import (
     CROSS_POSTURE,
     IDENTIFIABLE_STD,
     WELL_EXCITED_CONTRIBUTION,
@@ -46,8 +41,14 @@ from .evaluate import (  # noqa: E402
     evaluate,
     well_excited,
 )
-from .evaluate import pct as _pct  # noqa: E402
-from .pipeline import Result  # noqa: E402
+from ejcosim.identification.evaluate import pct as _pct  # noqa: E402
+from ejcosim.identification.pipeline import Result  # noqa: E402
+from ejcosim.model.consistency import workspace_postures
+from ejcosim.model.geometry import NJ, forward_kinematics  # noqa: E402
+from ejcosim.model.linear import linear_plant  # noqa: E402
+from ejcosim.model.parameters import PRODUCT_NAMES  # noqa: E402
+from ejcosim.model.paramsets import PlantParameters, write_ssv  # noqa: E402
+from ejcosim.model.resonances import PAPER_FREQUENCIES  # noqa: E402
 
 
 def _f(x: float, d: int = 4) -> str:
@@ -253,7 +254,7 @@ def _unseen_text(res: Result, ev: Evaluation) -> list[str]:
 
 def section_step1(res: Result, ev: Evaluation, out: Path) -> list[str]:
     cfg = res.config
-    from .initial import posture_groups
+    from ejcosim.identification.initial import posture_groups
 
     groups = posture_groups(res.frfs, res.q_step1)
     where = "; ".join(f"joint{'s' if len(js) > 1 else ''} {', '.join(map(str, js))} at q = "
@@ -496,7 +497,7 @@ def section_step4(res: Result, ev: Evaluation, out: Path) -> list[str]:
         "Levenberg–Marquardt "
         "on the exact Jacobian by forward sensitivities through the CasADi closed-loop simulator (the FMUs' "
         "generated robot model, stick–slip friction decided per sample), z = log p, weak prior N(0, 1) on z, "
-        f"M_L kept positive definite on {len(elastic.workspace_postures())} postures.",
+        f"M_L kept positive definite on {len(workspace_postures())} postures.",
         "",
         f"E_V: {r4.cost0:.5g} → **{r4.cost:.5g}** in {r4.iterations} iterations ({r4.n_sens} "
         "simulations with "

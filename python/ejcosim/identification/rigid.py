@@ -40,12 +40,13 @@ import numpy as np
 import pinocchio as pin
 import scipy.signal as sig
 
-from ..model import symbolic
-from ..model.geometry import GRAVITY, NJ
-from ..model.parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES, standard_slot
-from ..model.paramsets import PlantParameters
-from ..model.pinocchio_reference import build_model
-from .data import Log
+from ejcosim.constants import GRAVITY
+from ejcosim.identification.data import Log
+from ejcosim.model import symbolic
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES, standard_slot
+from ejcosim.model.paramsets import PlantParameters
+from ejcosim.model.pinocchio_reference import build_model
 
 #: The 52 rigid-model parameters: 36 link base parameters (ZZR1, ZZR2 with IA1, IA2), IA3..IA6,
 #: FV1..FV6, FS1..FS6.

@@ -1,7 +1,7 @@
 """The closed-loop simulator of step 4, in CasADi, with exact parameter sensitivities.
 
 It runs one control sample of the MotionController — the sample law written once in
-:mod:`ejcosim.control_law`, with the gains of the controller that ran the experiments (TVFB and
+:mod:`ejcosim.model.control_law`, with the gains of the controller that ran the experiments (TVFB and
 feedforward off: the identification runs' set-up) — and the plant (eqs. 1–2) over the sample:
 
 * the law: measured velocity w = (θ_M − θ_M,prev)/Ts, FF–I–P servo (6), joint 5's low-pass;
@@ -47,11 +47,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .. import cbuild, paths
-from .. import control_law as cl
-from ..model import symbolic
-from ..model.geometry import GRAVITY, NJ
-from ..model.parameters import ALL_BASE_NAMES, NPI
+from ejcosim import paths
+from ejcosim.constants import GRAVITY
+from ejcosim.identification.data import IdentificationError
+from ejcosim.master import cbuild
+from ejcosim.model import control_law as cl
+from ejcosim.model import symbolic
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES, NPI
 
 #: The 42 physical parameters of step 4, in the order of ``p``.
 ZZ_NAMES: tuple[str, ...] = ("ZZR1", "ZZR2", "ZZR3", "ZZR4", "ZZR5", "ZZ6")
@@ -64,7 +67,7 @@ NZ = 37  #: plant + controller states
 NY = 12  #: outputs per sample: measured velocity w (6), command u (6)
 #: Layout of the constant vector c: link base parameters (the ZZ slots unused), the plant's gear
 #: ratios and torque coefficients (drive data), the gains of the controller that ran
-#: (:func:`ejcosim.control_law.gain_vector`).
+#: (:func:`ejcosim.model.control_law.gain_vector`).
 C_PI, C_NG, C_E = slice(0, 36), slice(36, 42), slice(42, 48)
 C_G = slice(48, 48 + cl.NG)
 C_TS = 48 + cl.G_TS
@@ -75,7 +78,7 @@ NC = 48 + cl.NG
 class Setup:
     """The fixed part of the simulator: link base parameters (36; the ZZ slots are overwritten by
     p), gear ratios and torque coefficients (drive data), and the gain vector of the controller
-    that ran the experiments (:func:`ejcosim.control_law.gain_vector`; TVFB and τ_FF1 must be off,
+    that ran the experiments (:func:`ejcosim.model.control_law.gain_vector`; TVFB and τ_FF1 must be off,
     as in the step tests: the simulator has no observer and no feedforward)."""
 
     pi: np.ndarray
@@ -85,7 +88,8 @@ class Setup:
 
     def __post_init__(self) -> None:
         if self.gains[cl.G_TVFB] or self.gains[cl.G_FF1]:
-            raise ValueError("the step-4 simulator models the servo alone: the experiments must run with "
+            raise IdentificationError(
+                "the step-4 simulator models the servo alone: the experiments must run with "
                              "enable_TVFB and enable_FF off")
 
     @property
@@ -168,7 +172,7 @@ def friction_modes(x: ca.SX, u: ca.SX, p: ca.SX, c: ca.SX) -> tuple[ca.SX, ca.SX
 
 
 def _controller(z: ca.SX, th_mr: ca.SX, c: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """One sample of the controller (:func:`ejcosim.control_law.sample`, observer and feedforward
+    """One sample of the controller (:func:`ejcosim.model.control_law.sample`, observer and feedforward
     unused): (u (6), next controller state (13), outputs y = [w, u] (12))."""
     th_m, prev, iv, l5 = z[0:6], z[24:30], z[30:36], z[36]
     zero = ca.SX.zeros(NJ)
@@ -317,7 +321,7 @@ def library_path(n_sub: int = 1, flags: str = "-O1") -> Path:
 
 def compiled_library(n_sub: int = 1, flags: str = "-O1", progress=None) -> Path:
     """The shared library of the simulator's functions: generated C compiled once (~20–30 s) and
-    cached by :func:`_source_key` (:func:`ejcosim.cbuild.cached_library`). ``progress``: optional
+    cached by :func:`_source_key` (:func:`ejcosim.master.cbuild.cached_library`). ``progress``: optional
     callable for status messages."""
 
     def source() -> str:

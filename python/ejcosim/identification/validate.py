@@ -20,19 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from ..model.parameters import ALL_BASE_NAMES
-from ..model.paramsets import PlantParameters
-from ..names import EJR, MC
-from . import acquire
-from .elastic import Consistency
-
-
-def fmu_values(p: PlantParameters) -> dict[str, Any]:
-    """A set as FMU parameter values (both the plant and the controller take these names)."""
-    out: dict[str, Any] = {n: p.pi[n] for n in ALL_BASE_NAMES}
-    for f in ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M", "n_G", "e"):
-        out[f] = list(p.array(f))
-    return out
+from ejcosim.identification import acquire
+from ejcosim.model.consistency import Consistency
+from ejcosim.model.paramsets import PlantParameters, fmu_values
+from ejcosim.names import EJR, MC
 
 
 def step_match(
@@ -80,11 +71,12 @@ def tvfb_reduction(controller: dict[str, Any] | None, label: str = "", fmu_dir: 
     """TVFB's residual-vibration reduction (dB, move 1 and 2) on the real robot (the plant FMU in
     ``fmu_dir``, with the parameter values ``robot`` if given) with the controller's model set by
     ``controller`` (None: its defaults): the PTP move with feedforward, with and without TVFB."""
-    from .. import experiments as ex
-    from ..master import default_system
+    from ejcosim import metrics
+    from ejcosim.experiments import runs as ex
+    from ejcosim.system.paper import default_system
 
     d = ex.defaults(ex.TG, Path(fmu_dir) if fmu_dir else None)
-    timing = ex.PTPTiming(float(d["t_start"]), float(d["T_move"]), float(d["T_dwell"]))
+    timing = metrics.PTPTiming(float(d["t_start"]), float(d["T_move"]), float(d["T_dwell"]))
     stop = timing.t_start + 2 * (timing.T_move + timing.T_dwell)
     m: dict[str, dict[str, float]] = {}
     for case, tvfb in (("on", True), ("off", False)):
@@ -92,11 +84,11 @@ def tvfb_reduction(controller: dict[str, Any] | None, label: str = "", fmu_dir: 
         p[MC].update(controller or {})
         p[EJR].update(robot or {})
         run = ex.Run(f"{label} TVFB {case}", p, default_system(fmu_dir).run(stop, p, ex.OUTPUTS))
-        m[case] = {**ex.residual_vibration(run, timing), **ex.tip_error_ptp(run, timing)}
+        m[case] = {**metrics.residual_vibration(run, timing), **metrics.tip_error_ptp(run, timing)}
     on, off = m["on"], m["off"]
     return {
-        "db_1": ex.db(on["rms_um_1"], off["rms_um_1"]),
-        "db_2": ex.db(on["rms_um_2"], off["rms_um_2"]),
+        "db_1": metrics.db(on["rms_um_1"], off["rms_um_1"]),
+        "db_2": metrics.db(on["rms_um_2"], off["rms_um_2"]),
         "rms_on_1": on["rms_um_1"],
         "rms_off_1": off["rms_um_1"],
         "rms_on_2": on["rms_um_2"],
@@ -106,5 +98,6 @@ def tvfb_reduction(controller: dict[str, Any] | None, label: str = "", fmu_dir: 
 
 
 def workspace_min_eig(p: PlantParameters, cons: Consistency | None = None) -> tuple[float, np.ndarray]:
-    """Smallest eigenvalue of M_L (kg m²) and where, over :func:`.elastic.workspace_postures`."""
+    """Smallest eigenvalue of M_L (kg m²) and where, over
+    :func:`ejcosim.model.consistency.workspace_postures`."""
     return (cons or Consistency()).min_eig(p.pi_vector())

@@ -36,8 +36,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from .. import paths
-from .symbolic import derivative_functions, functions
+from ejcosim import paths
+from ejcosim.model.symbolic import derivative_functions, functions
 
 #: Base name of the generated files (``.c`` and ``.h``); also CasADi's internal-symbol prefix.
 GEN_NAME: str = "tv800_dynamics_gen"

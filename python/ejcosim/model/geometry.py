@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from ejcosim.constants import FLANGE_TCP
+
 #: Number of joints.
 NJ: int = 6
 
@@ -28,11 +30,6 @@ KK_TABLE: tuple[tuple[float, float, float, float, float], ...] = (
 #: Height of frame 0 (joint 1 axis origin) above the floor, along z0 (m).
 BASE_HEIGHT: float = 0.340
 
-#: Default tool centre point in frame 6: the flange centre, 0.085 m along z6 (m).
-FLANGE_TCP: tuple[float, float, float] = (0.0, 0.0, 0.085)
-
-#: Gravity acceleration, acting along −z0 (m/s²).
-GRAVITY: float = 9.81
 
 #: Joint limits (rad), lower and upper, from the TV800 data sheet.
 JOINT_LIMITS: np.ndarray = np.radians(

@@ -3,7 +3,7 @@
 :func:`link_matrices` gives the link inertia M_L(q) and the gravity stiffness ∂g_L/∂q from the
 CasADi functions the FMUs' C code is generated from (:func:`ejcosim.model.symbolic.functions`;
 the Jacobian is exact, by algorithmic differentiation). :func:`linear_plant` is the state-space
-form the closed-loop linearisation (:mod:`ejcosim.closed_loop`) and the identification's true
+form the closed-loop linearisation (:mod:`ejcosim.model.closed_loop`) and the identification's true
 FRFs use; :mod:`ejcosim.model.resonances` builds its undamped mass/stiffness matrices from
 :func:`link_matrices`.
 """
@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import symbolic
-from .geometry import GRAVITY, NJ
-from .paramsets import PlantParameters
+from ejcosim.constants import GRAVITY
+from ejcosim.model import symbolic
+from ejcosim.model.geometry import NJ
+from ejcosim.model.paramsets import PlantParameters
 
 
 def link_matrices(pi: np.ndarray, q: np.ndarray, gravity: float = GRAVITY) -> tuple[np.ndarray, np.ndarray]:

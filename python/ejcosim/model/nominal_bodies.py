@@ -24,10 +24,11 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .geometry import FLANGE_TCP, JOINT_LIMITS, NJ
-from .parameters import ALL_BASE_NAMES, NPI, standard_slot
-from .paramsets import PlantParameters
-from .pinocchio_reference import build_model
+from ejcosim.constants import FLANGE_TCP
+from ejcosim.model.geometry import JOINT_LIMITS, NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES, NPI, standard_slot
+from ejcosim.model.paramsets import PlantParameters
+from ejcosim.model.pinocchio_reference import build_model
 
 __all__ = ["FITTED_MOTORS", "FREQ_BAND", "KG_BAND", "LINKS", "MM_BAND", "OPTIMISED_NAMES", "PAYLOAD_MASS",
            "PAYLOAD_RADIUS", "PAYLOAD_Z", "UNATTAINABLE_NAMES", "FitResult", "FitWeights", "LinkSpec",
@@ -81,7 +82,7 @@ LINKS: tuple[LinkSpec, ...] = (
              0.02, 0.16, 3.0, (0.0, 0.0, -0.2), 0.08),
     LinkSpec("5 (wrist)", (0.3, 3.0), (-0.08, -0.08, -0.08), (0.08, 0.08, 0.08),
              0.01, 0.07, 1.0, (0.0, 0.0, 0.0), 0.04),
-    LinkSpec("6 (flange)", (0.05, 0.6), (-0.03, -0.03, 0.0), (0.03, 0.03, 0.085),
+    LinkSpec("6 (flange)", (0.05, 0.6), (-0.03, -0.03, 0.0), (0.03, 0.03, FLANGE_TCP[2]),
              0.005, 0.04, 0.2, (0.0, 0.0, 0.04), 0.02),
 )
 

@@ -65,9 +65,9 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
-from .. import paths
-from .geometry import NJ
-from .nominal_bodies import (
+from ejcosim import paths
+from ejcosim.model.geometry import NJ
+from ejcosim.model.nominal_bodies import (
     FITTED_MOTORS,
     FREQ_BAND,
     KG_BAND,
@@ -85,10 +85,10 @@ from .nominal_bodies import (
     standard_from_moments,
     theta_from_body,
 )
-from .nominal_header import nominal_ssv_path, write_header
-from .parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
-from .paramsets import PlantParameters, load_paper_tables, table1_rigid, table3, write_ssv
-from .resonances import ID_POSTURE, PAPER_FREQUENCIES, paper_frequencies, system_matrices
+from ejcosim.model.nominal_header import nominal_ssv_path, write_header
+from ejcosim.model.parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
+from ejcosim.model.paramsets import PlantParameters, load_paper_tables, table1_rigid, table3, write_ssv
+from ejcosim.model.resonances import ID_POSTURE, PAPER_FREQUENCIES, paper_frequencies, system_matrices
 
 # --- the fit ---------------------------------------------------------------------------------
 
@@ -352,8 +352,8 @@ def paper_tables_path() -> Path:
 
 def run(write: bool = True, n_postures: int = 20000) -> tuple[FitResult, dict[str, object]]:
     """Fit, check over the workspace and (``write``) write every output file."""
-    from .nominal_report import nominal_set, report
-    from .nominal_workspace import workspace_checks
+    from ejcosim.model.nominal_report import nominal_set, report
+    from ejcosim.model.nominal_workspace import workspace_checks
 
     tables = load_paper_tables(paper_tables_path())
     res = fit(tables=tables)

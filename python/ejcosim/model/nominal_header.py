@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import paths
-from .geometry import BASE_HEIGHT, JOINT_LIMITS, KK_TABLE
-from .parameters import ALL_BASE_NAMES
-from .paramsets import PlantParameters, read_ssv
+from ejcosim import paths
+from ejcosim.model.geometry import BASE_HEIGHT, JOINT_LIMITS, KK_TABLE
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import PlantParameters, read_ssv
 
 __all__ = ["HEADER_FIELDS", "geometry_lines", "header_from_ssv", "header_path", "header_text",
            "nominal_ssv_path", "write_header"]

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import FLANGE_TCP, NJ
-from .nominal_bodies import (
+from ejcosim.constants import FLANGE_TCP
+from ejcosim.model.geometry import NJ
+from ejcosim.model.nominal_bodies import (
     FITTED_MOTORS,
     FREQ_BAND,
     KG_BAND,
@@ -27,9 +28,9 @@ from .nominal_bodies import (
     FitWeights,
     spatial_check,
 )
-from .parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
-from .paramsets import PlantParameters, table1_rigid, table3
-from .resonances import ID_POSTURE, PAPER_FREQUENCIES, joint_frf, paper_frequencies
+from ejcosim.model.parameters import ALL_BASE_NAMES, BASE_NAMES, PRODUCT_NAMES
+from ejcosim.model.paramsets import PlantParameters, table1_rigid, table3
+from ejcosim.model.resonances import ID_POSTURE, PAPER_FREQUENCIES, joint_frf, paper_frequencies
 
 __all__ = ["active_bounds", "nominal_set", "report"]
 

@@ -11,11 +11,11 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg as sla
 
-from .geometry import JOINT_LIMITS, NJ
-from .parameters import base_to_standard
-from .paramsets import PlantParameters
-from .pinocchio_reference import build_model
-from .resonances import ID_POSTURE, link_matrices
+from ejcosim.model.geometry import JOINT_LIMITS, NJ
+from ejcosim.model.parameters import base_to_standard
+from ejcosim.model.paramsets import PlantParameters
+from ejcosim.model.pinocchio_reference import build_model
+from ejcosim.model.resonances import ID_POSTURE, link_matrices
 
 __all__ = ["mass_matrix_eigs", "random_postures", "standard_model", "workspace_checks",
            "workspace_modes"]

@@ -28,7 +28,7 @@ M(θ) = M_L(θ; pi) + diag(IA) holds with these numbers).
 SSV files follow SSP 1.0 (``http://ssp-standard.org/SSP1/SystemStructureParameterValues``):
 one ``ssv:Parameter`` per scalar with ``ssv:Real value=… unit=…``, the units defined in
 ``ssv:Units``. Reading and writing go through the generic SSV data classes of
-:mod:`ejcosim.ssp.ssv` (:func:`to_parameter_set`, :func:`from_parameter_set`); values are written
+:mod:`ejcosim.formats.ssv` (:func:`to_parameter_set`, :func:`from_parameter_set`); values are written
 with Python's shortest round-trip ``repr``, so ``read_ssv(write_ssv(p)) == p`` exactly.
 """
 
@@ -37,14 +37,15 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..ssp.ssv import SSC_NS, SSV_NS, Parameter, ParameterSet, Unit  # noqa: F401 (SSC_NS, SSV_NS re-exported)
-from ..ssp.ssv import parse_ssv as generic_parse_ssv
-from ..ssp.ssv import ssv_string as generic_ssv_string
-from .geometry import NJ
-from .parameters import ALL_BASE_NAMES, BASE_NAMES
+from ejcosim.formats.ssv import SSC_NS, SSV_NS, Parameter, ParameterSet, Unit  # noqa: F401 (SSC_NS, SSV_NS re-exported)
+from ejcosim.formats.ssv import parse_ssv as generic_parse_ssv
+from ejcosim.formats.ssv import ssv_string as generic_ssv_string
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES, BASE_NAMES
 
 #: Per-joint vector fields of :class:`PlantParameters`: (field, SSV unit, description).
 JOINT_FIELDS: tuple[tuple[str, str, str], ...] = (
@@ -251,7 +252,7 @@ def table3(tables: dict, which: str) -> PlantParameters:
 
 
 def to_parameter_set(p: PlantParameters) -> ParameterSet:
-    """``p`` as a generic SSP parameter set (:class:`ejcosim.ssp.ssv.ParameterSet`)."""
+    """``p`` as a generic SSP parameter set (:class:`ejcosim.formats.ssv.ParameterSet`)."""
     params = [Parameter(name, "Real", value, unit, desc) for name, value, unit, desc in p.scalars()]
     used = sorted({x.unit for x in params if x.unit is not None})
     return ParameterSet(
@@ -327,7 +328,7 @@ def parse_ssv(text: str, file: str = "<ssv>") -> PlantParameters:
 
 def read_ssv(path: str | Path) -> PlantParameters:
     """Read an SSV file written by :func:`write_ssv` (at most ``archives.LIMITS.xml_bytes``)."""
-    from ..archives import LIMITS, read_file
+    from ejcosim.formats.limits import LIMITS, read_file
 
     return parse_ssv(read_file(path, LIMITS.xml_bytes, "an .ssv file").decode("utf-8"), str(path))
 
@@ -335,3 +336,11 @@ def read_ssv(path: str | Path) -> PlantParameters:
 def same(a: PlantParameters, b: PlantParameters) -> bool:
     """Exact equality of two sets (all values bit-identical, names and texts equal)."""
     return all(getattr(a, f.name) == getattr(b, f.name) for f in fields(PlantParameters))
+
+
+def fmu_values(p: PlantParameters) -> dict[str, Any]:
+    """A set as FMU parameter values (both the plant and the controller take these names)."""
+    out: dict[str, Any] = {n: p.pi[n] for n in ALL_BASE_NAMES}
+    for f in ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M", "n_G", "e"):
+        out[f] = list(p.array(f))
+    return out

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import NJ
-from .parameters import ALL_BASE_NAMES
-from .paramsets import PlantParameters, read_ssv, write_ssv
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import PlantParameters, read_ssv, write_ssv
 
 #: Payload of the nominal set (Table 2): mass (kg) and radius (m) of its uniform sphere.
 PAYLOAD_MASS, PAYLOAD_RADIUS = 2.5, 0.042
@@ -117,8 +117,8 @@ def perturb_robot(seed: int, nominal: PlantParameters, md: str | Path, ranges: R
                   max_tries: int = 20) -> Variant:
     """A physically consistent variant of ``nominal`` (see the module docstring), deterministic per
     ``seed``; ``md``: the nominal fit's report with its bodies."""
-    from ..identification.elastic import Consistency
-    from .nominal_fit import base_map
+    from ejcosim.model.consistency import Consistency
+    from ejcosim.model.nominal_fit import base_map
 
     std0, z_p = nominal_bodies(md)
     k = base_map()
@@ -169,7 +169,7 @@ def write_variant(v: Variant, out: str | Path) -> tuple[Path, Path]:
 
 def main_perturb(seed: int, out: str | Path, ssp: str | Path | None = None) -> int:
     """``ejcosim perturb-robot``: write the variant of ``seed`` to ``out`` (and its .json)."""
-    from ..paths import ssp_dir
+    from ejcosim.paths import ssp_dir
 
     folder = ssp_dir(ssp) / "parameters"
     nominal = read_ssv(folder / "TV800_nominal.ssv")

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .geometry import BASE_HEIGHT, FLANGE_TCP, GRAVITY, KK_TABLE, NJ
-from .parameters import base_to_standard
+from ejcosim.constants import FLANGE_TCP, GRAVITY
+from ejcosim.model.geometry import BASE_HEIGHT, KK_TABLE, NJ
+from ejcosim.model.parameters import base_to_standard
 
 
 def build_model() -> tuple[pin.Model, int]:

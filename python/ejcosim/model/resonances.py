@@ -33,12 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from .geometry import NJ
-from .linear import link_matrices
-from .paramsets import PlantParameters
+from ejcosim.constants import Q_A
+from ejcosim.model.geometry import NJ
+from ejcosim.model.linear import link_matrices
+from ejcosim.model.paramsets import PlantParameters
 
 #: Identification posture of the paper (rad): joint 2 at 90°, the others at 0°.
-ID_POSTURE: np.ndarray = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
+ID_POSTURE: np.ndarray = np.array(Q_A)
 
 #: The paper's measured FRF frequencies at :data:`ID_POSTURE` (Hz), SPEC section 6 step 1.
 PAPER_FREQUENCIES: dict[str, float] = {

@@ -45,8 +45,8 @@ from functools import lru_cache
 
 import casadi as ca
 
-from .geometry import BASE_HEIGHT, KK_TABLE, NJ
-from .parameters import ALL_BASE_NAMES, NPI, STANDARD_NAMES, standard_slot
+from ejcosim.model.geometry import BASE_HEIGHT, KK_TABLE, NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES, NPI, STANDARD_NAMES, standard_slot
 
 #: Tolerance under which a sine or cosine of a fixed geometry angle is snapped to 0 or ±1.
 _SNAP_TOL: float = 1e-12

@@ -1,7 +1,7 @@
 """Stability of the sampled closed loop over the workspace and the model's uncertainty.
 
 * :mod:`.analysis` — the loop linearised about rest at a batch of postures (the one-sample map
-  of :mod:`ejcosim.closed_loop`, built for many postures at once), spectral radius, least-damped
+  of :mod:`ejcosim.model.closed_loop`, built for many postures at once), spectral radius, least-damped
   modes, gain margins of the TVFB and servo loops, the workspace grid and its refinement;
 * :mod:`.setup` — the loop from the FMUs' defaults, ``--ssv`` sets and ``--set`` values;
 * :mod:`.uncertainty` — the identified set's step-4 covariance sampled, the robustness bands;

@@ -1,9 +1,9 @@
 """The sampled closed loop about rest at many postures: stability, modes, gain margins.
 
-The one-sample map z+ = A_cl(q) z is :mod:`ejcosim.closed_loop`'s (the plant with its gear modes
+The one-sample map z+ = A_cl(q) z is :mod:`ejcosim.model.closed_loop`'s (the plant with its gear modes
 discretised exactly over [t, t + Ts] with the command of the sample at t held — the master's
 Gauss-Seidel ordering, trajectory → controller → plant —; the controller's law by the Jacobian of
-:mod:`ejcosim.control_law`, the FMU's law: backward-difference velocity, FF-I-P servo, TVFB from the
+:mod:`ejcosim.model.control_law`, the FMU's law: backward-difference velocity, FF-I-P servo, TVFB from the
 observer's estimate at t, the joint-5 low-pass, the observer advanced by RK4). Only the plant and
 observer blocks depend on the posture (through M_L(q) and ∂g_L/∂q); the controller's rows are
 built once per gain set and the matrices of a batch of N postures assembled with batched numpy
@@ -28,11 +28,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import closed_loop as clp
-from ..closed_loop import MARGINAL, XP, Gains
-from ..model.geometry import JOINT_LIMITS, NJ
-from ..model.linear import linear_plant
-from ..model.paramsets import PlantParameters
+from ejcosim.constants import GRAVITY
+from ejcosim.model import closed_loop as clp
+from ejcosim.model.closed_loop import MARGINAL, XP, Gains
+from ejcosim.model.geometry import JOINT_LIMITS, NJ
+from ejcosim.model.linear import linear_plant
+from ejcosim.model.paramsets import PlantParameters
 
 #: The ladder that brackets a margin's first crossing, and the bisection's relative tolerance.
 LADDER: tuple[float, ...] = (1.5, 2.0, 3.0, 5.0, 10.0, 20.0)
@@ -75,8 +76,8 @@ def discretise(loop: Loop, q: np.ndarray) -> Maps:
         raise ValueError(f"postures must be finite N x {NJ} (rad), got shape {q.shape}")
     g = loop.gains
     ap, bp = linear_plant(loop.plant, q)
-    ao, bo = linear_plant(loop.observer, q, gravity=9.81 if loop.observer_gravity else 0.0)
-    phi_p, gam_p = clp._zoh(ap, np.broadcast_to(bp, (len(q), *bp.shape)), g.Ts)
+    ao, bo = linear_plant(loop.observer, q, gravity=GRAVITY if loop.observer_gravity else 0.0)
+    phi_p, gam_p = clp.zoh(ap, np.broadcast_to(bp, (len(q), *bp.shape)), g.Ts)
     phi_o, gam_o = clp._rk4_map(ao, np.broadcast_to(bo, (len(q), *bo.shape)), g.Ts, g.observer_substeps)
     return Maps(q, phi_p, gam_p, phi_o, gam_o)
 

@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import DRIFT, Loop, discretise, matrices
-from .workspace import Workspace
+from ejcosim.stability.analysis import DRIFT, Loop, discretise, matrices
+from ejcosim.stability.workspace import Workspace
 
 
 @dataclass

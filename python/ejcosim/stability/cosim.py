@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from ..experiments import column, run_closed_loop, switches
-from ..master import MasterError
-from ..names import MC, TG
+from ejcosim.constants import STEP
+from ejcosim.experiments.runs import column, run_closed_loop, switches
+from ejcosim.master.execution import MasterError
+from ejcosim.names import MC, TG
 
 
 def kick_growth(q: np.ndarray, k_TV: Sequence[float], joint: int = 2, velocity: float = 0.5,
@@ -32,7 +33,7 @@ def kick_growth(q: np.ndarray, k_TV: Sequence[float], joint: int = 2, velocity: 
         p.setdefault(comp, {}).update(values)
     t_end = 0.05 + duration
     stop = t_end + windows[-1][1] + 1e-3
-    stop = np.ceil(stop / 0.00025) * 0.00025
+    stop = np.ceil(stop / STEP) * STEP
     try:
         run = run_closed_loop(float(stop), p, "kick", outputs=(f"{MC}.tau_TVFB",))
     except MasterError as e:  # the FMUs refuse a diverging state (omega_M_max): it grew

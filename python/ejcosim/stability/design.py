@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from ..model.geometry import JOINT_LIMITS, NJ
-from ..names import EJR, MC, TG
-from .analysis import Family, Loop, analyse, discretise, families, margins, matrices, modes
-from .workspace import Workspace, run_workspace
+from ejcosim.model.geometry import JOINT_LIMITS, NJ
+from ejcosim.names import EJR, MC, TG
+from ejcosim.stability.analysis import Family, Loop, analyse, discretise, families, margins, matrices, modes
+from ejcosim.stability.workspace import Workspace, run_workspace
 
 DESIGN_JOINTS: tuple[int, ...] = (0, 1, 2)
 FACTORS: tuple[float, ...] = (1.5, 1.2)
@@ -96,7 +96,7 @@ def design(loop: Loop, q: np.ndarray, min_margin: float = MIN_MARGIN,
 def design_postures(w: Workspace, n_worst: int = 8) -> np.ndarray:
     """The design postures: every 4th posture of the sub-grid, the ``n_worst`` worst grid postures
     by TVFB margin and by link-mode damping, the refined worst (the whole grid checks the result)."""
-    from .workspace import sub_grid
+    from ejcosim.stability.workspace import sub_grid
 
     idx = list(sub_grid(w.shape)[::4])
     if "TVFB" in w.grid.margins:
@@ -130,7 +130,7 @@ def worst_link_zeta(w: Workspace) -> float:
 
 def write_gains_ssv(k_TV: np.ndarray, path: Path, description: str) -> Path:
     """The gains as a MotionController parameter set (k_TV[1..6], V.s/rad; complete or not written)."""
-    from ..ssp.ssv import Parameter, ParameterSet, Unit, write_ssv
+    from ejcosim.formats.ssv import Parameter, ParameterSet, Unit, write_ssv
 
     ps = ParameterSet(name="robust_TVFB", parameters=[
         Parameter(f"k_TV[{i + 1}]", "Real", float(k_TV[i]), "V.s/rad") for i in range(NJ)],
@@ -159,8 +159,8 @@ def random_moves(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def ptp_residual(k_TV: np.ndarray, move: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, float]:
     """PTP with the rigid FF and TVFB gains k_TV: the elastic-joint experiments' figures (µm)."""
-    from ..elastic_experiments import ff_parameters, run_closed_loop, tip_error_figures
-    from ..experiments import ptp_timing
+    from ejcosim.experiments.elastic import ff_parameters, run_closed_loop, tip_error_figures
+    from ejcosim.experiments.runs import ptp_timing
 
     if move is None:
         p = ff_parameters("rigid", True)
@@ -178,7 +178,7 @@ def disturbance(k_TV: np.ndarray, joint: int = 2, torque: float = 50.0, t_on: fl
                 t_off: float = 0.4) -> dict[str, float]:
     """Fig. 6b: a link-side torque step on one joint at rest: largest tip deviation (µm) and RMS
     link velocity of that joint in the 0.5 s after the step is removed (mrad/s)."""
-    from ..experiments import column, run_closed_loop, switches
+    from ejcosim.experiments.runs import column, run_closed_loop, switches
 
     stim = ((t_on, f"{EJR}.tau_dist[{joint}]", torque), (t_off, f"{EJR}.tau_dist[{joint}]", 0.0))
     p = switches(tvfb=True, k_TV=list(map(float, k_TV)))
@@ -210,7 +210,7 @@ def compare(k_table: np.ndarray, k_robust: np.ndarray, n_moves: int = 10, seed: 
 
 def design_section(loop: Loop, w: Workspace, a: argparse.Namespace, say: Callable[[str], Any]) -> list[str]:
     """--design: design, check on the grid (and draws), write the .ssv, compare; Markdown lines."""
-    from .workspace import check_postures, deg
+    from ejcosim.stability.workspace import check_postures, deg
 
     d = design(loop, design_postures(w), say=say)
     robust = loop.with_gains(k_TV=d.k_TV, tvfb=True)
@@ -218,7 +218,7 @@ def design_section(loop: Loop, w: Workspace, a: argparse.Namespace, say: Callabl
     worst = worst_tvfb_margin(robust, wr)
     draws_worst = np.inf
     if a.uncertainty is not None:
-        from .uncertainty import covariance_draws
+        from ejcosim.stability.uncertainty import covariance_draws
 
         q_stab, q_margin = check_postures(wr)
         dr = covariance_draws(robust, a.uncertainty, q_stab, q_margin, a.draws, a.seed, say)

@@ -1,7 +1,7 @@
 """The loop to analyse from the FMUs' own parameters: their defaults (the start values in each
 modelDescription.xml), then each ``--ssv COMP=FILE`` in order, then each ``--set COMP.VAR=VALUE``
-(the same forms and checks as ``simulate``: :func:`ejcosim.cli_args.set_options`,
-:func:`ejcosim.ssp.check.check_parameters`, :func:`ejcosim.ssp.run.expand_values`).
+(the same forms and checks as ``simulate``: :func:`ejcosim.formats.assignments.set_options`,
+:func:`ejcosim.master.check.check_parameters`, :func:`ejcosim.master.loader.expand_values`).
 
 The plant is the ElasticJointRobot's parameters; the controller's model (observer, TVFB's n_G)
 and its gains are the MotionController's (the controller carries the plant's parameter names
@@ -15,15 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from .. import paths
-from ..cli_args import set_options
-from ..closed_loop import Gains
-from ..model.geometry import NJ
-from ..model.parameters import ALL_BASE_NAMES
-from ..model.paramsets import PlantParameters
-from ..names import EJR, MC
-from ..ssp.ssv import SSPError
-from .analysis import Loop
+from ejcosim import paths
+from ejcosim.formats.assignments import set_options
+from ejcosim.formats.ssv import SSPError
+from ejcosim.model.closed_loop import Gains
+from ejcosim.model.geometry import NJ
+from ejcosim.model.parameters import ALL_BASE_NAMES
+from ejcosim.model.paramsets import PlantParameters
+from ejcosim.names import EJR, MC
+from ejcosim.stability.analysis import Loop
 
 #: The per-joint fields of the model (plant and controller alike).
 MODEL_FIELDS: tuple[str, ...] = ("m_M", "k_G", "d_M", "d_L", "d_G", "f_M", "n_G", "e")
@@ -57,9 +57,9 @@ def component_values(ssv: Sequence[str] = (), sets: Sequence[str] = (),
                      fmu_dir: Path | None = None) -> dict[str, dict[str, Any]]:
     """Scalar parameter values of the plant and the controller: FMU defaults ← ``--ssv`` ← ``--set``.
     :class:`SSPError` naming the file, component and parameter for anything wrong."""
-    from ..ssp.check import check_parameters, model_info
-    from ..ssp.run import expand_values
-    from ..ssp.ssv import read_ssv
+    from ejcosim.formats.ssv import read_ssv
+    from ejcosim.master.check import check_parameters, model_info
+    from ejcosim.master.loader import expand_values
 
     models = {c: model_info(paths.fmu_path(c, fmu_dir)) for c in (EJR, MC)}
     values = {c: {n: m.default(n) for n, v in m.variables.items() if v.causality == "parameter"}

@@ -8,7 +8,7 @@
   written as standard deviations only). A draw whose M_L is not positive definite at some posture
   analysed is not a robot: it is counted and left out.
 * :func:`bands`: the robustness experiment's bands — the controller's model with its k_G scaled
-  ×0.8 … 1.2 and its link masses ±10 % (:func:`ejcosim.elastic_experiments.scaled_model`), the plant
+  ×0.8 … 1.2 and its link masses ±10 % (:func:`ejcosim.experiments.elastic.scaled_model`), the plant
   as it is.
 
 Each loop is checked at the check postures (the workspace's sub-grid and its worst postures):
@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model.paramsets import PlantParameters, read_ssv
-from .analysis import MARGINAL, Family, Loop, discretise, families, margins, matrices
+from ejcosim.model.paramsets import PlantParameters, read_ssv
+from ejcosim.stability.analysis import MARGINAL, Family, Loop, discretise, families, margins, matrices
 
 
 @dataclass
@@ -61,7 +61,7 @@ def _tvfb(loop: Loop) -> Family | None:
 
 def positive_definite(p: PlantParameters, q: np.ndarray) -> bool:
     """M_L(q) of ``p`` positive definite at every posture of q."""
-    from ..model.linear import link_matrices
+    from ejcosim.model.linear import link_matrices
 
     ml, _ = link_matrices(p.pi_vector(), q)
     return bool(np.all(np.linalg.eigvalsh(ml)[:, 0] > 0))
@@ -103,7 +103,7 @@ def covariance_draws(loop: Loop, identified: Path, q_stab: np.ndarray, q_margin:
     (the loop's gains kept); each checked (module docstring)."""
     import time
 
-    from ..identification import elastic
+    from ejcosim.identification import elastic
 
     t0 = time.perf_counter()
     model = read_ssv(identified)
@@ -139,7 +139,7 @@ BANDS: tuple[tuple[float, float], ...] = ((0.8, 1.0), (0.9, 1.0), (1.1, 1.0), (1
 
 def bands(loop: Loop, q_stab: np.ndarray, q_margin: np.ndarray) -> list[Outcome]:
     """The loop with the controller's model scaled per :data:`BANDS`, the plant as it is."""
-    from ..elastic_experiments import scaled_model
+    from ejcosim.experiments.elastic import scaled_model
 
     fam = _tvfb(loop)
     out = []

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import (
+from ejcosim.stability.analysis import (
     DEFAULT_SHAPE,
     Analysis,
     Family,

@@ -7,9 +7,9 @@ ranges (a grid, or seeded Monte Carlo with named distributions) and figures of m
 resumes an interrupted sweep; :mod:`.plots` draws scatter, tornado, distribution and heat-map plots.
 """
 
-from .run import SweepError, SweepResult, cluster, plan, run_local, run_sweep
-from .spec import SpecError, SweepSpec, Variable, Variant, load_spec, parse_spec
-from .table import read_table
+from ejcosim.sweep.run import SweepError, SweepResult, cluster, plan, run_local, run_sweep
+from ejcosim.sweep.spec import SpecError, SweepSpec, Variable, Variant, load_spec, parse_spec
+from ejcosim.sweep.table import read_table
 
 __all__ = ["SpecError", "SweepError", "SweepResult", "SweepSpec", "Variable", "Variant", "cluster",
            "load_spec", "parse_spec", "plan", "read_table", "run_local", "run_sweep"]

@@ -35,8 +35,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .run import run_sweep
-from .spec import SweepSpec, parse_spec
+from ejcosim.sweep.run import run_sweep
+from ejcosim.sweep.spec import SweepSpec, parse_spec
 
 __all__ = ["bench_spec", "main", "throughput"]
 

@@ -1,8 +1,8 @@
 """Figures of merit of one sweep run: the experiments' own functions, plus the peak command.
 
 Residual vibration, settling time and the PTP tip error are
-:func:`ejcosim.experiments.residual_vibration` and :func:`~ejcosim.experiments.tip_error_ptp`;
-the CP path figures :func:`~ejcosim.experiments.cp_metrics`. The peak command (not an experiment
+:func:`ejcosim.experiments.runs.residual_vibration` and :func:`~ejcosim.experiments.runs.tip_error_ptp`;
+the CP path figures :func:`~ejcosim.experiments.runs.cp_metrics`. The peak command (not an experiment
 figure) is :func:`peak_command`.
 """
 
@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..experiments import EJR, MC, TG, PTPTiming, Run, column, cp_metrics, residual_vibration, tip_error_ptp
+from ejcosim.experiments.runs import EJR, MC, TG, Run, column
+from ejcosim.metrics import PTPTiming, cp_metrics, residual_vibration, tip_error_ptp
 
 __all__ = ["COLUMNS", "OUTPUTS", "UNITS", "compute", "outputs_for", "peak_command"]
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .figures import COLUMNS, UNITS
-from .table import read_table
+from ejcosim.sweep.figures import COLUMNS, UNITS
+from ejcosim.sweep.table import read_table
 
 __all__ = ["distribution", "grid_cases", "plot_all", "summary", "tornado"]
 

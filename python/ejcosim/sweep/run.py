@@ -25,11 +25,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .figures import COLUMNS
-from .spec import SpecError, SweepSpec, Variant, canonical_hash
-from .system import System, columns_of, ptp_timing_of, resolve, variant_parameters
-from .table import JOURNAL, Journal, write_tables
-from .worker import FMUFiles, run_variant
+from ejcosim.errors import EjcosimError
+from ejcosim.sweep.figures import COLUMNS
+from ejcosim.sweep.spec import SpecError, SweepSpec, Variant, canonical_hash
+from ejcosim.sweep.system import System, columns_of, ptp_timing_of, resolve, variant_parameters
+from ejcosim.sweep.table import JOURNAL, Journal, write_tables
+from ejcosim.sweep.worker import FMUFiles, run_variant
 
 __all__ = ["SweepError", "SweepResult", "cluster", "plan", "run_local", "run_sweep"]
 
@@ -38,7 +39,7 @@ META = "sweep.json"
 TABLE_INTERVAL = 3.0
 
 
-class SweepError(RuntimeError):
+class SweepError(EjcosimError, RuntimeError):
     """A sweep could not finish; what was recorded stays, and running it again resumes."""
 
 

@@ -55,6 +55,9 @@ from typing import Any
 import numpy as np
 import tomllib
 
+from ejcosim.errors import UsageError
+from ejcosim.master.execution import ALGORITHMS
+
 __all__ = ["DISTRIBUTIONS", "FIGURES", "SpecError", "SweepSpec", "Variable", "Variant",
            "canonical_hash", "load_spec", "parse_spec"]
 
@@ -65,7 +68,7 @@ FIGURES = ("residual_vibration", "tip_error", "settling_time", "peak_command", "
 EXPERIMENTS = ("ptp", "cp")
 
 
-class SpecError(ValueError):
+class SpecError(UsageError):
     """A sweep spec is invalid; the message names the file and the field."""
 
 
@@ -203,10 +206,7 @@ def load_spec(path: str | Path) -> SweepSpec:
     """Read a sweep spec from a ``.toml`` or ``.json`` file; relative system paths are taken
     relative to the spec file's folder if they exist there, else to the working directory."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise SpecError(f"{path}: cannot read the sweep spec: {e.strerror}") from None
+    text = path.read_text()  # a missing or unreadable file: the OSError names the path
     try:
         data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
@@ -253,9 +253,9 @@ def parse_spec(data: Mapping[str, Any], source: str = "<spec>") -> SweepSpec:
     experiment = _get(base, "experiment", str, f"{source}: base", "ptp")
     if experiment not in EXPERIMENTS:
         raise SpecError(f"{source}: base.experiment: {experiment!r} is not one of {', '.join(EXPERIMENTS)}")
-    algorithm = _get(base, "algorithm", str, f"{source}: base", "gauss-seidel")
-    if algorithm not in ("gauss-seidel", "jacobi"):
-        raise SpecError(f"{source}: base.algorithm: {algorithm!r} is not gauss-seidel or jacobi")
+    algorithm = _get(base, "algorithm", str, f"{source}: base", ALGORITHMS[0])
+    if algorithm not in ALGORITHMS:
+        raise SpecError(f"{source}: base.algorithm: {algorithm!r} is not {' or '.join(ALGORITHMS)}")
     stop = _get(base, "stop_time", (int, float), f"{source}: base")
     if stop is not None and not stop > 0:
         raise SpecError(f"{source}: base.stop_time: {stop} must be > 0")

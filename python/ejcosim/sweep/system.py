@@ -15,13 +15,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import paths
-from ..experiments import EJR, MC, TG, PTPTiming
-from ..master import CLOSED_LOOP_CONNECTIONS, STEP, Connection
-from ..ssp.check import ModelInfo, check_parameters, model_info
-from ..ssp.run import expand_values
-from ..ssp.ssv import SSPError
-from .spec import SpecError, SweepSpec, Variable, Variant
+from ejcosim import paths
+from ejcosim.experiments.runs import EJR, MC, TG
+from ejcosim.formats.ssv import SSPError
+from ejcosim.master.check import ModelInfo, check_parameters, model_info
+from ejcosim.master.execution import STEP, Connection
+from ejcosim.master.loader import expand_values
+from ejcosim.metrics import PTPTiming
+from ejcosim.sweep.spec import SpecError, SweepSpec, Variable, Variant
+from ejcosim.system.paper import CLOSED_LOOP_CONNECTIONS
 
 __all__ = ["System", "resolve", "resolve_system", "variant_parameters"]
 
@@ -82,8 +84,9 @@ def resolve_system(spec: SweepSpec, fmu_dir: str | Path | None = None) -> System
         fmu_paths = {n: str(p.resolve()) for n, p in files.items()}
         label = CLOSED_LOOP
     else:
-        from ..ssp import check_ssp, read_ssp
-        from ..ssp.run import master_for, ssp_parameters
+        from ejcosim.formats.ssp import read_ssp
+        from ejcosim.master.check import check_ssp
+        from ejcosim.master.loader import master_for, ssp_parameters
 
         src = Path(spec.system)
         if not src.exists():
@@ -135,7 +138,7 @@ def resolve_system(spec: SweepSpec, fmu_dir: str | Path | None = None) -> System
 
 def element_names(system: System, v: Variable, component: str) -> list[str]:
     """The scalar names a variable sets on one component."""
-    from ..fmu import scalar_names
+    from ejcosim.master.fmu import scalar_names
 
     names = scalar_names(system.models[component].variables, v.name)
     if v.elements is None:
@@ -149,7 +152,7 @@ def _check_variable(system: System, v: Variable, source: str) -> None:
         if comp not in system.models:
             raise SpecError(f"{where}: components: no component {comp!r} "
                             f"(components: {', '.join(system.models)})")
-        from ..fmu import scalar_names
+        from ejcosim.master.fmu import scalar_names
 
         names = scalar_names(system.models[comp].variables, v.name)
         if not names:

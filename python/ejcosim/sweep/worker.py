@@ -25,10 +25,11 @@ from typing import Any
 
 from distributed import WorkerPlugin
 
-from ..experiments import Run
-from ..master import Master
-from .figures import compute, outputs_for
-from .system import System
+from ejcosim.errors import EjcosimError
+from ejcosim.experiments.runs import Run
+from ejcosim.master.execution import Master
+from ejcosim.sweep.figures import compute, outputs_for
+from ejcosim.sweep.system import System
 
 __all__ = ["FMUFiles", "SweepTaskError", "fmu_cache_dir", "run_variant"]
 
@@ -36,7 +37,7 @@ __all__ = ["FMUFiles", "SweepTaskError", "fmu_cache_dir", "run_variant"]
 FOLDER = "ejcosim-fmus"
 
 
-class SweepTaskError(RuntimeError):
+class SweepTaskError(EjcosimError, RuntimeError):
     """A worker could not find or verify an FMU; the message names the component and the SHA."""
 
 
@@ -83,7 +84,7 @@ def locate_fmus(system: System, local: dict[str, bytes] | None = None) -> dict[s
     """component → a local ``.fmu`` path with the system's SHA-256: the worker's shipped copy,
     else the shared path (checked), else (in-process runs) a copy written from ``local`` bytes
     into the ejcosim cache. Raises :class:`SweepTaskError` naming what is missing."""
-    from .. import paths
+    from ejcosim import paths
 
     shipped = fmu_cache_dir()
     out: dict[str, Path] = {}
@@ -123,7 +124,7 @@ def run_variant(system: System, variant_index: int, overrides: dict[str, dict[st
     ``overrides``: the variant's parameters (component → {scalar: value}), applied over the
     system's base parameters; ``timing``: the PTP timing (None for CP). A simulation error is a
     result (status "error"), not an exception: it would recur on every retry."""
-    from ..master import MasterError
+    from ejcosim.master.execution import MasterError
 
     w0 = time.perf_counter()
     fmus = locate_fmus(system, local)
