@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import shutil
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -21,7 +24,7 @@ MODELS = sorted(p.parent.name for p in (ROOT / "fmu_src").glob("*/variables.h"))
 
 
 #: The FMI version of the FMUs the tests run (``EJCOSIM_TEST_FMI=3``: the FMI 3.0 variants in
-#: fmus/fmi3/, as test_fmi3.py runs the hostile-input campaign).
+#: fmus/fmi3/, as test_fmu_fmi3.py runs the hostile-input campaign).
 FMI = os.environ.get("EJCOSIM_TEST_FMI", "2")
 
 
@@ -74,3 +77,128 @@ def model(request: pytest.FixtureRequest) -> str:
 def plant_path() -> Path:
     """The ElasticJointRobot FMU."""
     return fmu_path("ElasticJointRobot")
+
+
+# ------------------------------------------------------------------ several test processes at once
+# `make test` runs the suite in pytest-xdist worker processes (one per core). What a test builds
+# into a shared folder (the fuzz binaries under build/, the Java master's target/) is built under a
+# lock; what a session builds once (the packed archives) is built by one worker and read by all.
+
+
+@contextlib.contextmanager
+def lock(name: str) -> Iterator[None]:
+    """An exclusive lock named ``name``, held by one test process at a time (a worker of
+    pytest-xdist or a separate pytest run on the same checkout): ``build/.<name>.lock`` with flock."""
+    BUILD.mkdir(exist_ok=True)
+    with open(BUILD / f".{name}.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def run_dir(factory: pytest.TempPathFactory) -> Path:
+    """The temporary folder of this test run that every worker process shares: the parent of the
+    worker's base folder under pytest-xdist, the base folder itself otherwise."""
+    base = factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def built_once(factory: pytest.TempPathFactory, name: str, build: Callable[[Path], object]) -> Path:
+    """The folder ``name`` of this test run, filled by ``build(folder)`` in the first worker
+    process that asks for it (the others wait for it under a lock, then read it)."""
+    folder = run_dir(factory) / name
+    done = folder / ".complete"
+    with open(run_dir(factory) / f".{name}.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            if not done.is_file():
+                shutil.rmtree(folder, ignore_errors=True)
+                folder.mkdir()
+                build(folder)
+                done.touch()
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def packed_archives(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The archives of `make ssp` (the FMI 2.0 FMUs), packed once per test run into a temporary
+    folder; name (PTP, CP, ...) -> path. Tests read them, none writes to them."""
+    from ejcosim.system.archives import pack
+
+    folder = built_once(tmp_path_factory, "ssp", lambda d: pack(d, quiet=True))
+    return {p.stem: p for p in sorted(folder.glob("*.ssp"))}
+
+
+#: The suite's campaigns at their full size (``EJCOSIM_FULL_CAMPAIGNS=1``, as `make fuzz` runs them
+#: after its long campaign); by default the suite runs them smaller (the same checks on fewer inputs).
+FULL_CAMPAIGNS = os.environ.get("EJCOSIM_FULL_CAMPAIGNS", "").lower() in ("1", "true", "yes")
+
+
+def campaign(suite: int, full: int) -> int:
+    """A campaign's size: ``suite`` in the suite, ``full`` with :data:`FULL_CAMPAIGNS`."""
+    return full if FULL_CAMPAIGNS else suite
+
+
+#: The tests that take longest, longest first (measured with `pytest --durations`): they start
+#: first, so that the two workers of `make test` end together. Only the order depends on it.
+LONGEST_FIRST = (
+    "test_wheel.py",  # the sdist, the wheel from it and a fresh venv: one worker from the start
+    "test_identification_pipeline.py",  # the module's pipeline run (logs_dir, result) and its users
+    "test_fmu_fuzz.py::test_fuzz_campaign",
+    "test_identification_variants.py::test_variant_identified_end_to_end",
+    "test_importers.py",  # the FMI4j master built with Maven (fmi4j_classpath) and its runs
+    "test_stability.py::test_cli_one_posture_exit_codes",
+    "test_stability.py::test_small_grid_report_and_summary_section",
+    "test_fmu_fuzz.py::test_libfuzzer_deserialize",
+    "test_sweep.py",
+    "test_formats_fuzz_readers.py",
+    "test_fmu_fmi3.py::test_hostile_input_campaign_on_fmi3",
+    "test_fmu_fmi3.py::test_fuzz_campaign_on_fmi3",
+    "test_fmu_fuzz.py::test_grid_extremes_refused_cleanly",
+    "test_model_control_law.py",
+    "test_fmu_framework.py::test_sanitizers_clean",
+    "test_experiments_runs.py",
+)
+
+
+def _uses_module_fixture(item: pytest.Item) -> bool:
+    """True if ``item`` uses a fixture computed once per module or class (its module's shared run)."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return False
+    return any(defs and defs[-1].scope in ("module", "class") for defs in info.name2fixturedefs.values())
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """For pytest-xdist (`make test`: ``-n auto --dist loadgroup --no-loadscope-reorder``): the
+    tests of a module that share a module-scoped fixture run in one worker (``xdist_group``: the
+    fixture is computed once), every other test wherever a worker is free; the longest ones
+    (:data:`LONGEST_FIRST`) first. A group's tests stay together and in their order."""
+    def rank(item: pytest.Item) -> int:
+        rel = item.nodeid.split("/")[-1]
+        return next((i for i, p in enumerate(LONGEST_FIRST) if rel == p or rel.startswith(p + "::")
+                     or rel.startswith(p + "[")), len(LONGEST_FIRST))
+
+    group_rank: dict[str, int] = {}
+    keys = {}
+    for i, item in enumerate(items):
+        group = item.nodeid.split("::")[0] if _uses_module_fixture(item) else None
+        if group:
+            item.add_marker(pytest.mark.xdist_group(group))
+            group_rank[group] = min(group_rank.get(group, len(LONGEST_FIRST)), rank(item))
+        keys[item.nodeid] = (group, rank(item), i)
+    first_index = {}
+    for item in items:
+        g = keys[item.nodeid][0]
+        if g:
+            first_index.setdefault(g, keys[item.nodeid][2])
+
+    def key(item: pytest.Item) -> tuple[int, int, int]:
+        group, r, i = keys[item.nodeid]
+        return (group_rank[group], first_index[group], i) if group else (r, i, i)
+
+    items.sort(key=key)

@@ -72,7 +72,7 @@ SPECIAL = b"<>&\"'=/\\\0\xff0123456789-+.eE,\n\r \t:;#{}[]"
 def _reduced_ssd() -> bytes:
     """The real SSD with each component's first three connectors and the connections between
     them (bindings, units and the experiment kept)."""
-    from ejcosim.ssp.ssd import parse_ssd, ssd_string
+    from ejcosim.formats.ssd import parse_ssd, ssd_string
 
     s = parse_ssd((ROOT / "ssp" / "SystemStructure.ssd").read_bytes(), "SystemStructure.ssd")
     for c in s.components:
@@ -92,7 +92,7 @@ def _stand_in_fmu() -> bytes:
 
 
 def _archive(ssd: bytes) -> bytes:
-    from ejcosim.ssp.ssd import parse_ssd
+    from ejcosim.formats.ssd import parse_ssd
 
     s = parse_ssd(ssd, "SystemStructure.ssd")
     buf = io.BytesIO()
@@ -165,11 +165,13 @@ def mutate(data: bytes, others: list[bytes], rng: random.Random) -> bytes:
 
 def readers(workdir: Path) -> dict:
     """reader name -> function(bytes) -> result; each writes its input where a file is read."""
+    from ejcosim.cli import ssp as cli
+    from ejcosim.formats import schema
+    from ejcosim.formats.ssd import parse_ssd
+    from ejcosim.formats.ssp import read_ssp
+    from ejcosim.formats.ssv import read_ssv
     from ejcosim.identification.data import read_csv
-    from ejcosim.ssp import check, cli, schema
-    from ejcosim.ssp.archive import read_ssp
-    from ejcosim.ssp.ssd import parse_ssd
-    from ejcosim.ssp.ssv import read_ssv
+    from ejcosim.master import check
 
     # validate-ssv reads the (unmutated) FMU's model description twice per call: read it once
     real_model_info = check.model_info

@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from ejcosim.fmu import FMU
+from ejcosim.master.fmu import FMU
 from ejcosim.model.pinocchio_reference import PinocchioArm
 
 NJ = 6

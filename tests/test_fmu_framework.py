@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import BUILD, ROOT, fmu_path
-from ejcosim.fmu import FMU, FMUError
+from ejcosim.master.fmu import FMU, FMUError
 from fmpy.validation import validate_fmu
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"

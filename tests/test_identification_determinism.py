@@ -1,4 +1,4 @@
-"""Issue 12: ``identify`` is deterministic — same inputs and seed, the same figures, whatever the
+"""``identify`` is deterministic — same inputs and seed, the same figures, whatever the
 machine's BLAS thread count or the number of step-4 workers.
 
 Two sources made the figures move between runs before: the excitation design's SVDs ran on the
@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from conftest import ROOT
 from ejcosim.identification import acquire, elastic, excitation
 from ejcosim.model.paramsets import read_ssv
@@ -21,6 +22,7 @@ from threadpoolctl import threadpool_limits
 NOMINAL = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
 
 
+@pytest.mark.slow
 def test_excitation_design_does_not_depend_on_the_blas_threads() -> None:
     designs = []
     for threads in (2, 1):
@@ -32,6 +34,7 @@ def test_excitation_design_does_not_depend_on_the_blas_threads() -> None:
     assert a.cond < a.cond_start  # it did optimise
 
 
+@pytest.mark.slow
 def test_step4_does_not_depend_on_the_number_of_workers() -> None:
     logs = {f"step_joint{j}": acquire.step_experiment(j, 50.0, 0.3, after=0.15) for j in (1, 2, 3)}
     exps = elastic.experiments_from_logs(logs)

@@ -1,4 +1,4 @@
-"""The same result in every co-simulation tool (issue 10): the unchanged FMUs and the PTP/CP
+"""The same result in every co-simulation tool: the unchanged FMUs and the PTP/CP
 archives in the project's fmpy master under the three ways masters count time, libcosim, Ecos,
 FMI4j (a small Java master, tests/java/fmi4j-master) and the FMU Manipulation Toolbox's container
 FMU run in fmpy. Each tool missing here is skipped, naming it (under CI=true it must run)."""
@@ -14,13 +14,13 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import IN_CI, MODELS, ROOT, fmu_path, require_module, require_tool
-from ejcosim.master import CLOCKS, communication_points
-from ejcosim.ssp import read_ssp, run_ssp, write_ssp
-from ejcosim.ssp.build import EXPERIMENTS, pack
-from ejcosim.ssp.check import check_ssp
-from ejcosim.ssp.run import DEFAULT_OUTPUTS, ssp_parameters
-from ejcosim.ssp.ssv import SSPError
+from conftest import IN_CI, MODELS, ROOT, fmu_path, lock, require_module, require_tool
+from ejcosim.formats.ssp import read_ssp, write_ssp
+from ejcosim.formats.ssv import SSPError
+from ejcosim.master.check import check_ssp
+from ejcosim.master.execution import CLOCKS, communication_points
+from ejcosim.master.loader import DEFAULT_OUTPUTS, run_ssp, ssp_parameters
+from ejcosim.system.archives import EXPERIMENTS
 
 GROUPS = DEFAULT_OUTPUTS + ("TipMonitor.p_tip_est",)  # theta_M, u, p_tip; the measured tip
 ALGORITHMS = ("jacobi", "gauss-seidel")
@@ -34,9 +34,9 @@ TOOLBOX_INSTALL = "pip install fmu-manipulation-toolbox==2.0"
 
 
 @pytest.fixture(scope="module")
-def packed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    out = tmp_path_factory.mktemp("ssp")
-    return {p.stem: p for p in pack(out, quiet=True)}
+def packed(packed_archives: dict[str, Path]) -> dict[str, Path]:
+    """The archives of `make ssp`, packed once per test run (conftest.packed_archives)."""
+    return packed_archives
 
 
 @functools.cache
@@ -68,6 +68,7 @@ def _assert_identical(a: np.ndarray, b: np.ndarray, what: str) -> None:
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+@pytest.mark.slow
 def test_master_clock_conventions_give_identical_results(experiment: str, algorithm: str,
                                                          packed: dict[str, Path]) -> None:
     """t0 + k h, integer ns and accumulated t += h pass communication points that differ in the last
@@ -87,7 +88,7 @@ def test_master_clock_conventions_give_identical_results(experiment: str, algori
 def test_off_grid_communication_points_are_refused() -> None:
     """A point more than the tolerance (1e-6 of a grid step) off the grid is an error naming it;
     a point off by the accumulated clock's drift (2e-13 s) is not."""
-    from ejcosim.fmu import FMU, FMUError
+    from ejcosim.master.fmu import FMU, FMUError
 
     for model in MODELS:
         with FMU(fmu_path(model)) as f:
@@ -110,6 +111,7 @@ def test_off_grid_communication_points_are_refused() -> None:
 
 
 @pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+@pytest.mark.slow
 def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
                                                             packed: dict[str, Path]) -> None:
     """Ecos (ecospy) loads the archive itself, applies its parameter set (every binding shares the
@@ -117,9 +119,9 @@ def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
     libcosim and to the project's Jacobi master under every clock. CP starts from the square's start
     posture (CP_start_posture.ssv)."""
     require_module("ecospy", ECOS_INSTALL)
-    from ejcosim.ssp.cosim import available as libcosim_missing
-    from ejcosim.ssp.cosim import run_libcosim
-    from ejcosim.ssp.ecos import ecos_set_name, ecos_version, run_ecos
+    from ejcosim.master.ecos import ecos_set_name, ecos_version, run_ecos
+    from ejcosim.master.libcosim import available as libcosim_missing
+    from ejcosim.master.libcosim import run_libcosim
 
     path = packed[experiment]
     assert ecos_set_name(path) == experiment
@@ -134,7 +136,7 @@ def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
         _assert_identical(ecos, run_libcosim(path, outputs=GROUPS), "Ecos vs libcosim")
     elif IN_CI:
         pytest.fail(libcosim_missing())
-    from ejcosim import experiments as ex
+    from ejcosim.experiments import runs as ex
 
     ssp = read_ssp(path)
     plant = {**ex.defaults("ElasticJointRobot"), **ssp_parameters(ssp, check_ssp(ssp))["ElasticJointRobot"]}
@@ -148,7 +150,7 @@ def test_ecos_runs_each_archive_like_libcosim_and_the_master(experiment: str,
 def test_ecos_would_drop_bindings_of_other_names(packed: dict[str, Path], tmp_path: Path) -> None:
     """Ecos applies only the sets of the one name given: an archive whose bound sets carry their
     library names (PTP, Table2_controller, TV800_nominal) is refused by the runner."""
-    from ejcosim.ssp.ecos import ecos_set_name
+    from ejcosim.master.ecos import ecos_set_name
 
     ssp = read_ssp(ROOT / "ssp" / "SystemStructure.ssd", resource_dir=ROOT / "fmus")
     path = write_ssp(ssp, tmp_path / "library_names.ssp")
@@ -164,8 +166,9 @@ def fmi4j_classpath() -> str:
     """Builds tests/java/fmi4j-master with Maven (FMI4j from Maven Central) once per session."""
     require_tool("java", "apt-get install openjdk-17-jdk-headless")
     mvn = require_tool("mvn", "apt-get install maven")
-    r = subprocess.run([mvn, "-q", "-B", "-f", str(FMI4J / "pom.xml"), "package"], capture_output=True,
-                       text=True, timeout=900)
+    with lock("fmi4j"):  # target/ is shared: one test process builds it at a time
+        r = subprocess.run([mvn, "-q", "-B", "-f", str(FMI4J / "pom.xml"), "package"], capture_output=True,
+                           text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     target = FMI4J / "target"
     return f"{target / 'fmi4j-master.jar'}:{target / 'lib' / '*'}"
@@ -224,6 +227,7 @@ def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock:
 @pytest.mark.parametrize("clock", CLOCKS)
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
+@pytest.mark.slow
 def test_fmi4j_equals_the_master(experiment: str, algorithm: str, clock: str, packed: dict[str, Path],
                                  fmi4j_classpath: str, tmp_path: Path) -> None:
     """FMI4j 0.38.0 (JNI) drives the archive's FMUs with the same algorithm and clock as the project's
@@ -308,7 +312,7 @@ TIP_LIMIT = 5e-6
 
 def _tip_error(r: np.ndarray) -> float:
     """Largest |p_ref - p_tip| (m) while the reference moves."""
-    from ejcosim.experiments import column
+    from ejcosim.experiments.runs import column
 
     moving = np.abs(column(r, TIP[0])).max(axis=1) > 0
     e = np.linalg.norm(column(r, TIP[1]) - column(r, TIP[2]), axis=1)
@@ -338,12 +342,13 @@ def test_elastic_archives_keep_the_tip_in_the_masters(experiment: str, packed: d
 
 
 @pytest.mark.parametrize("experiment", ELASTIC_NAMES)
+@pytest.mark.slow
 def test_elastic_archives_in_libcosim_and_ecos(experiment: str, packed: dict[str, Path]) -> None:
     """libcosim and Ecos run the elastic archives as they are (Ecos applies every binding by the
     one set name: the elastic FF, not the rigid one): bit-identical to the project's Jacobi master,
     and <= 5 um during the motion."""
-    from ejcosim.ssp.cosim import available as libcosim_missing
-    from ejcosim.ssp.cosim import run_libcosim
+    from ejcosim.master.libcosim import available as libcosim_missing
+    from ejcosim.master.libcosim import run_libcosim
 
     path = packed[experiment]
     ref = _elastic_master(str(path), "jacobi")
@@ -355,7 +360,7 @@ def test_elastic_archives_in_libcosim_and_ecos(experiment: str, packed: dict[str
     elif IN_CI:
         pytest.fail(why)
     require_module("ecospy", ECOS_INSTALL)
-    from ejcosim.ssp.ecos import run_ecos
+    from ejcosim.master.ecos import run_ecos
 
     ec = run_ecos(path, outputs=TIP)
     _assert_same(ec, ref, f"Ecos, {experiment}")
@@ -369,6 +374,7 @@ def _assert_same(a: np.ndarray, b: np.ndarray, what: str) -> None:
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.slow
 def test_elastic_archive_in_fmi4j(algorithm: str, packed: dict[str, Path], fmi4j_classpath: str,
                                   tmp_path: Path) -> None:
     """FMI4j drives PTP_elastic.ssp's FMUs with the archive's parameters: bit-identical to the

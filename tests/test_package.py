@@ -12,10 +12,10 @@ import pytest
 from conftest import ROOT, fmu_path
 from ejcosim import paths
 from ejcosim.errors import EjcosimError
-from ejcosim.fmu import FMU, FMUError
-from ejcosim.master import MasterError
-from ejcosim.ssp.ssv import SSPError
-from ejcosim.trajectory import IKError
+from ejcosim.formats.ssv import SSPError
+from ejcosim.master.execution import MasterError
+from ejcosim.master.fmu import FMU, FMUError
+from ejcosim.model.trajectory import IKError
 from fmpy.fmi1 import FMICallException
 
 
@@ -50,7 +50,7 @@ def test_paths_option_then_environment_then_checkout(tmp_path: Path, monkeypatch
 def test_console_script_is_the_cli() -> None:
     text = (ROOT / "pyproject.toml").read_text()
     scripts = text.split("[project.scripts]", 1)[1].split("\n[", 1)[0]
-    assert re.search(r'^ejcosim = "ejcosim\.cli:main"$', scripts, re.M)
+    assert re.search(r'^ejcosim = "ejcosim\.cli\.main:main"$', scripts, re.M)
 
 
 def _imports(pkg_root: Path) -> dict[str, set[str]]:
@@ -88,7 +88,7 @@ def _imports(pkg_root: Path) -> dict[str, set[str]]:
 
 def test_no_import_circle() -> None:
     edges = _imports(ROOT / "python" / "ejcosim")
-    assert "ejcosim.ssp.cli" in edges["ejcosim.cli"]  # the scan sees lazy imports
+    assert "ejcosim.cli.ssp" in edges["ejcosim.cli.main"]  # the scan sees lazy imports
     circles = []
     for start in edges:  # a path back to the start is a circle
         seen, todo = set(), list(edges[start])
@@ -152,3 +152,41 @@ def test_every_from_import_of_the_package_resolves() -> None:
                 except ImportError:
                     missing.append(f"{p.relative_to(ROOT)}:{node.lineno}: {target} has no {alias.name}")
     assert not missing, "\n".join(missing)
+
+
+#: The package's layers, bottom-up: a module may import its own layer and those below, never one
+#: above (docs/architecture.md). Keys are module-name prefixes; the longest match decides.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("ejcosim.errors", "ejcosim.names", "ejcosim.paths", "ejcosim.constants"),
+    ("ejcosim.formats",),
+    ("ejcosim.master",),
+    ("ejcosim.model",),
+    ("ejcosim.system",),
+    ("ejcosim.metrics",),
+    ("ejcosim.experiments", "ejcosim.identification", "ejcosim.sweep", "ejcosim.stability", "ejcosim.bench"),
+    ("ejcosim.cli", "ejcosim.__main__"),
+)
+
+
+def _layer(module: str) -> int:
+    best, layer = -1, -1
+    for i, prefixes in enumerate(LAYERS):
+        for p in prefixes:
+            if (module == p or module.startswith(p + ".")) and len(p) > best:
+                best, layer = len(p), i
+    return layer
+
+
+def test_every_module_has_a_layer() -> None:
+    edges = _imports(ROOT / "python" / "ejcosim")
+    unplaced = sorted(m for m in edges if m != "ejcosim" and _layer(m) < 0)
+    assert not unplaced, f"modules in no layer (add them to LAYERS and docs/architecture.md): {unplaced}"
+
+
+def test_no_import_runs_up_the_layers() -> None:
+    """The layers read bottom-up: formats, master, model, system, metrics, analyses, CLI. The
+    package's face (``ejcosim/__init__``) is outside the order (it may hand on names of any layer)."""
+    edges = _imports(ROOT / "python" / "ejcosim")
+    upward = sorted(f"{m} -> {t}" for m, ts in edges.items() if m != "ejcosim"
+                    for t in ts if t != "ejcosim" and _layer(t) > _layer(m))
+    assert not upward, "imports that run up the layers:\n" + "\n".join(upward)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 from conftest import ROOT
-from ejcosim.closed_loop import Gains, closed_loop_matrix, expm_batch
+from ejcosim.model.closed_loop import Gains, closed_loop_matrix, expm_batch
 from ejcosim.model.paramsets import read_ssv
 from ejcosim.stability.analysis import Loop, analyse, discretise, families, matrices
 from ejcosim.stability.cosim import kick_growth
@@ -59,6 +59,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           text=True, cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_cli_one_posture_exit_codes() -> None:
     ok = _cli("--posture", "0,90,0,0,0,0")
     assert ok.returncode == 0, ok.stderr
@@ -66,16 +67,17 @@ def test_cli_one_posture_exit_codes() -> None:
     bad = _cli("--posture", "0,90,0,0,0,0", "--set", "MotionController.k_TV=0.27,0.36,0,0,0,0")
     assert bad.returncode == 3, bad.stderr
     assert "unstable at [0.0, 90.0, 0.0, 0.0, 0.0, 0.0] deg" in bad.stdout and "Hz" in bad.stdout
-    for args, msg in ((("--posture", "0,90,0"), "expected 6"),
-                      (("--posture", "0,300,0,0,0,0"), "joint 2 outside its limits"),
-                      (("--posture", "0,90,0,0,0,0", "--set", "MotionController.k_XX=1"), "k_XX"),
-                      (("--posture", "0,90,0,0,0,0", "--ssv", "MotionController=/no/such.ssv"),
-                       "/no/such.ssv"),
-                      (("--grid", "9,9,4"), "--grid"),
-                      (("--posture", "0,90,0,0,0,0", "--bands"), "apply to the workspace grid")):
+    # exit 2: bad usage (a value out of its range, options that exclude each other); 1: a failed run
+    for args, msg, code in ((("--posture", "0,90,0"), "expected 6", 2),
+                            (("--posture", "0,300,0,0,0,0"), "joint 2 outside its limits", 2),
+                            (("--posture", "0,90,0,0,0,0", "--set", "MotionController.k_XX=1"), "k_XX", 1),
+                            (("--posture", "0,90,0,0,0,0", "--ssv", "MotionController=/no/such.ssv"),
+                             "/no/such.ssv", 1),
+                            (("--grid", "9,9,4"), "--grid", 2),
+                            (("--posture", "0,90,0,0,0,0", "--bands"), "apply to the workspace grid", 2)):
         p = _cli(*args)
-        assert p.returncode == 1 and p.stderr.startswith("error:") and msg in p.stderr, (args, p.stderr)
-        assert "Traceback" not in p.stderr
+        assert p.returncode == code and p.stderr.startswith("error:") and msg in p.stderr, (args, p.stderr)
+        assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1, p.stderr
 
 
 @pytest.mark.parametrize("q", [Q_DEFAULT, Q_WORST], ids=["default", "worst"])
@@ -115,6 +117,7 @@ def test_covariance_file_round_trip_and_refusals(tmp_path) -> None:
         elastic.read_covariance(bad)
 
 
+@pytest.mark.slow
 def test_small_grid_report_and_summary_section(tmp_path) -> None:
     summary = tmp_path / "summary.md"
     summary.write_text("# head\n\n## Other section\n\ntext\n")
@@ -135,6 +138,7 @@ def test_small_grid_report_and_summary_section(tmp_path) -> None:
     assert p.returncode == 3 and "unstable at" in p.stdout
 
 
+@pytest.mark.slow
 def test_covariance_draws_and_missing_covariance(loop, tmp_path) -> None:
     import shutil
 

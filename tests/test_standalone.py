@@ -19,6 +19,11 @@ from conftest import ROOT
 #: What is scanned, relative to the root.
 SCANNED = ("python", "tests", "ssp", ".ci", "Makefile", "pyproject.toml")
 
+#: The product's files, where no tracker history belongs: the scanned ones, the C sources, the docs.
+PRODUCT = (*SCANNED, "fmu_src", "docs", "README.md")
+#: Tracker history: an issue number, a development branch, "merged tree".
+TRACKER = re.compile(r"\b[Ii]ssue #?\d+|\b(fastloop|elasticff) branch|merged tree")
+
 #: This file: it names the forbidden references to test the scan, so the scan leaves it out.
 SELF = Path(__file__).resolve().relative_to(ROOT)
 
@@ -33,14 +38,14 @@ FORBIDDEN: tuple[tuple[str, re.Pattern[str]], ...] = (
 PARENTS = re.compile(r"__file__\)(?:\.resolve\(\))?\.parents\[(\d+)\]")
 
 
-def tracked_files() -> list[Path]:
-    """The scanned files (relative paths), text files only."""
+def tracked_files(scanned: tuple[str, ...] = SCANNED) -> list[Path]:
+    """The tracked files under ``scanned`` (relative paths)."""
     try:
-        out = subprocess.run(["git", "ls-files", "-z", "--", *SCANNED], cwd=ROOT, capture_output=True,
+        out = subprocess.run(["git", "ls-files", "-z", "--", *scanned], cwd=ROOT, capture_output=True,
                              check=True).stdout.decode()
         names = [n for n in out.split("\0") if n]
     except (OSError, subprocess.CalledProcessError):
-        names = [str(p.relative_to(ROOT)) for s in SCANNED for p in
+        names = [str(p.relative_to(ROOT)) for s in scanned for p in
                  ([ROOT / s] if (ROOT / s).is_file() else (ROOT / s).rglob("*")) if p.is_file()]
     return [Path(n) for n in names if (ROOT / n).is_file()]
 
@@ -73,6 +78,21 @@ def test_no_tracked_file_refers_outside_the_repository() -> None:
             continue  # binary
         found += outside_references(rel, text)
     assert not found, "references outside the repository:\n" + "\n".join(found)
+
+
+def test_no_tracker_history_in_the_product() -> None:
+    """Code, docs and build files say what the product is, not which tracker issue or branch made it."""
+    found = []
+    for rel in tracked_files(PRODUCT):
+        if rel == SELF:
+            continue
+        try:
+            lines = (ROOT / rel).read_text(encoding="utf-8").splitlines()
+        except UnicodeDecodeError:
+            continue  # binary
+        found += [f"{rel}:{n}: {line.strip()[:80]}" for n, line in enumerate(lines, 1)
+                  if TRACKER.search(line)]
+    assert not found, "\n".join(found)
 
 
 @pytest.mark.parametrize("line", [

@@ -105,7 +105,7 @@ def test_draws_are_seeded_and_shared_by_the_grid_points(fmus: None) -> None:
     assert min(f) >= 0.85 and max(f) <= 1.15 and max(f) - min(f) > 0.25
     assert len({v.values["k_G"] for v in on}) == 50
     # relative: the plant's nominal values times the factors, in the table and in the overrides
-    from ejcosim.experiments import defaults
+    from ejcosim.experiments.runs import defaults
 
     nominal = defaults(EJR)
     v = on[3]
@@ -131,7 +131,7 @@ def test_plant_and_controller_model_get_the_same_factor_and_refusals_are_rows(tm
     p = plan(spec)
     over, _ = p.tasks[0]
     f = p.variants[0].values["d_G"]
-    from ejcosim.experiments import defaults
+    from ejcosim.experiments.runs import defaults
 
     for comp in (EJR, MC):
         assert set(over[comp]) == {"d_G[2]", "d_G[3]"}
@@ -148,6 +148,7 @@ def test_plant_and_controller_model_get_the_same_factor_and_refusals_are_rows(tm
 # ------------------------------------------------------------------- Dask: real worker processes
 
 
+@pytest.mark.slow
 def test_sweep_on_two_workers_is_bit_identical_to_a_local_run(tmp_path: Path, reference: dict) -> None:
     spec = parse_spec(short_spec(), "short")
     cluster, client = local_cluster(2)
@@ -190,6 +191,7 @@ def test_sweep_on_two_workers_is_bit_identical_to_a_local_run(tmp_path: Path, re
     assert len({reference[i]["residual_rms_um_1"] for i in range(6)}) == 6
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_no_variant(tmp_path: Path, reference: dict) -> None:
     """SIGKILL a worker process while it runs a variant: the scheduler re-runs its variants on the
     other (or the restarted) worker; the table holds every variant exactly once, bit-identical."""
@@ -229,6 +231,7 @@ def test_a_killed_worker_loses_no_variant(tmp_path: Path, reference: dict) -> No
     assert read_table(tmp_path / "k")["variant"] == list(range(6))
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_without_recomputing(tmp_path: Path, reference: dict) -> None:
     """Kill the whole `ejcosim sweep` command (client, scheduler, workers: SIGKILL to its process
     group) after two variants; the same command again runs only the others."""
@@ -271,10 +274,11 @@ def test_an_interrupted_sweep_resumes_without_recomputing(tmp_path: Path, refere
     assert r.returncode == 2 and "different sweep" in r.stderr
 
 
+@pytest.mark.slow
 def test_ssp_base_system_and_grid_heat_map(tmp_path: Path, fmus: None) -> None:
     """An .ssp as the base (its bindings apply), a 2-D grid, plots including the heat map."""
-    from ejcosim.ssp.build import pack
     from ejcosim.sweep import plots
+    from ejcosim.system.archives import pack
 
     archives = {p.stem: p for p in pack(tmp_path / "ssp", quiet=True)}
     spec = parse_spec({"figures": ["tip_error", "peak_command"],
@@ -301,6 +305,7 @@ def test_ssp_base_system_and_grid_heat_map(tmp_path: Path, fmus: None) -> None:
     assert {"heatmap_tip_max_mm.png", "scatter_tip_max_mm.png"} <= files
 
 
+@pytest.mark.slow
 def test_an_existing_cluster_started_with_the_dask_commands(tmp_path: Path, reference: dict) -> None:
     """The documented set-up: `dask scheduler`, `dask worker` (its own local directory, no access
     to the FMUs), then `ejcosim sweep --scheduler ADDRESS`: the FMUs arrive as bytes."""

@@ -1,4 +1,4 @@
-"""The Python sample law (ejcosim.control_law, CasADi) against the MotionController FMU, sample by
+"""The Python sample law (ejcosim.model.control_law, CasADi) against the MotionController FMU, sample by
 sample: the FMU is driven with the inputs it saw in a closed-loop PTP run, and every output the
 FMU publishes is recomputed by the law from the same inputs and the observer estimates the FMU
 reports (the observer's advance is the plant model, not the law)."""
@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import fmu_path
-from ejcosim import control_law as cl
-from ejcosim.fmu import FMU
-from ejcosim.master import default_system
+from ejcosim.master.fmu import FMU
+from ejcosim.model import control_law as cl
+from ejcosim.system.paper import default_system
 
 TS = 0.00025
 NJ = 6
@@ -61,6 +61,7 @@ def _replay(values: dict, inputs: dict[str, np.ndarray]) -> tuple[dict[str, np.n
     {"deflection_compensation": True, "lpf5_in_observer": False},
     {"enable_FF2": False, "lpf5_fc": 0.0, "observer_gravity": False},
 ], ids=["default", "servo_only", "deflection_compensation", "FF1_only_no_filter"])
+@pytest.mark.slow
 def test_law_matches_the_fmu_sample_by_sample(ptp_inputs, values) -> None:
     """Every output of every sample within 1e-12 of the signal's largest magnitude (per joint)."""
     fmu, par = _replay(values, ptp_inputs)

@@ -147,6 +147,7 @@ def test_links_physically_consistent(fitted: nf.FitResult) -> None:
     assert nb.PAYLOAD_Z[0] - 1e-9 <= fitted.payload_z <= nb.PAYLOAD_Z[1] + 1e-9
 
 
+@pytest.mark.slow
 def test_mass_matrix_positive_definite_over_workspace(nominal: ps.PlantParameters) -> None:
     t0 = time.perf_counter()
     postures = nw.random_postures(20000, seed=2024)

@@ -1,4 +1,4 @@
-"""Identification from motor-side data (issue 5, SPEC 6): the four steps against the plant FMU as
+"""Identification from motor-side data (SPEC 6): the four steps against the plant FMU as
 the real robot, whose own (nominal) parameters are the truth the tests — and only the tests and the
 report — compare with.
 
@@ -15,21 +15,11 @@ import math
 import numpy as np
 import pytest
 from conftest import ROOT
-from ejcosim import control_law as cl
-from ejcosim.fmu import FMU
-from ejcosim.identification import (
-    acquire,
-    cli,
-    data,
-    elastic,
-    frf,
-    initial,
-    pipeline,
-    report,
-    rigid,
-    validate,
-)
+from ejcosim.cli import identification as cli
+from ejcosim.identification import acquire, data, elastic, frf, initial, pipeline, report, rigid, validate
 from ejcosim.identification import simulator as sm
+from ejcosim.master.fmu import FMU
+from ejcosim.model import control_law as cl
 from ejcosim.model.paramsets import read_ssv
 from ejcosim.model.resonances import ID_POSTURE, joint_frf
 
@@ -189,6 +179,7 @@ def _truth_residual(s: rigid.Samples, theta: np.ndarray) -> np.ndarray:
     return rms / np.sqrt(np.mean(s.tau**2, 0))
 
 
+@pytest.mark.slow
 def test_step2_deflection_correction_is_exact_on_an_elastic_robot() -> None:
     """Pass b's equations hold with the true parameters on the data of an elastic robot (a quarter
     of the nominal gear stiffness): the link columns at θ_L, IA1 and IA2 (inside ZZR1, ZZR2) and
@@ -382,9 +373,9 @@ def test_step4_identifies_the_physical_parameters(result: pipeline.Result) -> No
     assert err[ident].max() < 0.10
     assert r4.cost < r4.cost0
     assert r4.min_eig > 0
-    lam, _ = validate.workspace_min_eig(
-        r4.params, elastic.Consistency(elastic.workspace_postures(20000, seed=3))
-    )
+    from ejcosim.model.consistency import Consistency, workspace_postures
+
+    lam, _ = validate.workspace_min_eig(r4.params, Consistency(workspace_postures(20000, seed=3)))
     assert lam > 0
     # the d_M / d_L split is not identifiable from these steps (they see FV only)
     assert not ident[sm.P_NAMES.index("d_M[4]")]
@@ -438,6 +429,8 @@ def test_cli_arguments_and_errors(tmp_path, capsys) -> None:
     )
     data.write_csv(lg, tmp_path / "logs" / "prbs_joint1.csv")
     a = p.parse_args(["--data", str(tmp_path / "logs"), "--out", str(tmp_path / "o"), "--quiet"])
-    assert cli.run(a) == 1
+    from ejcosim.cli.main import guarded
+
+    assert guarded(cli.run, a) == 1  # through the commands' one error path
     assert "excitation" in capsys.readouterr().err
     assert math.isfinite(cfg.exc_f0)

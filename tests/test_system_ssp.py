@@ -1,6 +1,6 @@
 """SSP 1.0: the sources under ssp/, the packed archives (schema, round trip), running them with the
 fmpy master (bit-identical to the run built in Python), parameter bindings reaching the FMUs, the
-supplier workflow and the refusal of malformed SSPs (issue 4, SPEC 9)."""
+supplier workflow and the refusal of malformed SSPs (SPEC 9)."""
 
 from __future__ import annotations
 
@@ -14,17 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import FMUS, REFERENCE, ROOT
-from ejcosim import experiments as ex
-from ejcosim.cli import main as cli_main
-from ejcosim.master import CLOSED_LOOP_CONNECTIONS, TIP_MONITOR_CONNECTIONS, default_system
-from ejcosim.ssp import SSPError, read_ssp, run_ssp, write_ssp
-from ejcosim.ssp.archive import ssp_bytes
-from ejcosim.ssp.build import EXPERIMENTS, generate, pack, validate_sources
-from ejcosim.ssp.check import check_ssp, model_info, validate_parameter_set
-from ejcosim.ssp.run import ssp_parameters
-from ejcosim.ssp.schema import validate_ssd, validate_ssv
-from ejcosim.ssp.ssd import ParameterBinding, parse_ssd
-from ejcosim.ssp.ssv import Parameter, ParameterSet, parse_ssv, read_ssv, ssv_string, write_ssv
+from ejcosim.cli.main import main as cli_main
+from ejcosim.experiments import runs as ex
+from ejcosim.formats.schema import validate_ssd, validate_ssv
+from ejcosim.formats.ssd import ParameterBinding, parse_ssd
+from ejcosim.formats.ssp import read_ssp, ssp_bytes, write_ssp
+from ejcosim.formats.ssv import Parameter, ParameterSet, SSPError, parse_ssv, read_ssv, ssv_string, write_ssv
+from ejcosim.master.check import check_ssp, model_info, validate_parameter_set
+from ejcosim.master.loader import run_ssp, ssp_parameters
+from ejcosim.system import postures
+from ejcosim.system.archives import EXPERIMENTS, generate, validate_sources
+from ejcosim.system.paper import CLOSED_LOOP_CONNECTIONS, TIP_MONITOR_CONNECTIONS, default_system
 from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
 
 EJR, MC, TG, TM = "ElasticJointRobot", "MotionController", "TrajectoryGenerator", "TipMonitor"
@@ -32,10 +32,9 @@ OUTS = [f"{EJR}.theta_M", f"{MC}.u", f"{EJR}.p_tip", f"{EJR}.torsion", f"{TG}.q_
 
 
 @pytest.fixture(scope="module")
-def packed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The archives of `make ssp`, packed into a temporary folder."""
-    out = tmp_path_factory.mktemp("ssp")
-    return {p.stem: p for p in pack(out, quiet=True)}
+def packed(packed_archives: dict[str, Path]) -> dict[str, Path]:
+    """The archives of `make ssp`, packed once per test run (conftest.packed_archives)."""
+    return packed_archives
 
 
 def unpacked(archive: Path, dest: Path) -> Path:
@@ -48,9 +47,9 @@ def unpacked(archive: Path, dest: Path) -> Path:
 
 
 def test_sources_are_up_to_date() -> None:
-    """ssp/*.ssd and the generated .ssv files are what `python -m ejcosim.ssp.build generate`
+    """ssp/*.ssd and the generated .ssv files are what `python -m ejcosim.system.archives generate`
     derives from the FMUs and the paper's tables."""
-    assert generate(check=True) == [], "run: python -m ejcosim.ssp.build generate"
+    assert generate(check=True) == [], "run: python -m ejcosim.system.archives generate"
 
 
 def test_every_source_file_passes_the_schema_and_parses() -> None:
@@ -128,7 +127,7 @@ def test_experiment_sets() -> None:
     assert cp["mode"] == 2 and cp["square_side"] == 0.2
     q0 = read_ssv(ROOT / "ssp" / "parameters" / "CP_start_posture.ssv").values()
     q = [q0[f"q0[{i}]"] for i in range(1, 7)]
-    assert q == list(ex.initial_posture(cp))  # q_ref(t0) of the CP trajectory, exactly
+    assert q == list(postures.initial_posture(cp))  # q_ref(t0) of the CP trajectory, exactly
     assert np.allclose(q, [-0.1798535, 0.2993473, 2.04416114, 0.0, 0.79808421, -0.1798535], atol=1e-7)
 
 
@@ -188,6 +187,7 @@ def test_inline_values_and_binding_order(packed: dict[str, Path], tmp_path: Path
 # ------------------------------------------------------------------------------ running
 
 
+@pytest.mark.slow
 def test_ssp_runs_equal_the_runs_built_in_python(packed: dict[str, Path]) -> None:
     """PTP (and CP) from the .ssp by the fmpy master == the same experiment built in Python
     (experiments.switches(), FMU defaults), bit for bit: the closed loop's signals of the archive
@@ -205,7 +205,7 @@ def test_ssp_runs_equal_the_runs_built_in_python(packed: dict[str, Path]) -> Non
     for n in py_mon.dtype.names:
         assert np.array_equal(ssp_ptp[n], py_mon[n]), n
     ssp_cp = run_ssp(packed["CP"], outputs=OUTS)
-    p = ex.switches(q_start=ex.initial_posture({"mode": 2}))
+    p = ex.switches(q_start=postures.initial_posture({"mode": 2}))
     p[TG] = {"mode": 2}
     py_cp = default_system().run(2.9, p, OUTS)
     for n in py_cp.dtype.names:

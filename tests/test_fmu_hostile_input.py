@@ -1,7 +1,7 @@
-"""Hostile input (issue 11): one regression test per finding, each run where a crash or a hang of
+"""Hostile input: one regression test per finding, each run where a crash or a hang of
 the FMU cannot take the test run down (a subprocess with a time limit), each failing on the code
-before the fix. The randomised campaigns are in test_fuzz.py. With EJCOSIM_TEST_FMI=3 the same
-tests run on the FMI 3.0 variants (test_fmi3.py does)."""
+before the fix. The randomised campaigns are in test_fmu_fuzz.py. With EJCOSIM_TEST_FMI=3 the same
+tests run on the FMI 3.0 variants (test_fmu_fmi3.py does)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import FMI, ROOT, fmu_path
-from ejcosim.fmu import FMU, FMUError
+from ejcosim.master.fmu import FMU, FMUError
 
 TS = 0.00025  #: the paper's control interval and the masters' step (s)
 DBL_MAX = sys.float_info.max
@@ -40,7 +40,7 @@ def _deserialize_raw(f: FMU) -> object:
 def _isolated(scenario: str, *args: object, timeout: float = 30.0) -> str:
     """Runs ``scenario(*args)`` of this module in a fresh interpreter; returns what it returned, or
     ``CRASH <returncode>`` / ``HANG`` (no answer within ``timeout`` s)."""
-    code = ("import sys, json; sys.path.insert(0, sys.argv[1]); import test_hostile_input as t; "
+    code = ("import sys, json; sys.path.insert(0, sys.argv[1]); import test_fmu_hostile_input as t; "
             "print('RESULT ' + json.dumps(getattr(t, sys.argv[2])(*json.loads(sys.argv[3]))))")
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
     try:

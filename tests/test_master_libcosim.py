@@ -1,6 +1,6 @@
 """The FMUs and SSPs in other tools: libcosim runs the same .ssp as the fmpy master (Jacobi) and
 agrees with it; a partner rebuilds every FMU from its own sources/ bit-identically; the
-cross-compiled Windows DLLs export exactly the FMI 2.0 functions (issue 4, SPEC 7-9)."""
+cross-compiled Windows DLLs export exactly the FMI 2.0 functions (SPEC 7-9)."""
 
 from __future__ import annotations
 
@@ -14,21 +14,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import BUILD, MODELS, ROOT, fmu_path, require_module, require_tool
-from ejcosim import experiments as ex
-from ejcosim.master import default_system
-from ejcosim.ssp import run_ssp
-from ejcosim.ssp.build import pack
-from ejcosim.ssp.cosim import available, libcosim_version, run_libcosim
-from ejcosim.ssp.fmu_sources import FMI2_FUNCTIONS, note_flags, pe_exports, pe_imports, rebuild
+from ejcosim.experiments import runs as ex
+from ejcosim.master.libcosim import available, libcosim_version, run_libcosim
+from ejcosim.master.loader import run_ssp
+from ejcosim.system import postures
+from ejcosim.system.fmu_sources import FMI2_FUNCTIONS, note_flags, pe_exports, pe_imports, rebuild
+from ejcosim.system.paper import default_system
 
 GROUPS = ("ElasticJointRobot.theta_M", "MotionController.u", "ElasticJointRobot.p_tip",
           "TipMonitor.p_tip_est")
 
 
 @pytest.fixture(scope="module")
-def packed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    out = tmp_path_factory.mktemp("ssp")
-    return {p.stem: p for p in pack(out, quiet=True)}
+def packed(packed_archives: dict[str, Path]) -> dict[str, Path]:
+    """The archives of `make ssp`, packed once per test run (conftest.packed_archives)."""
+    return packed_archives
 
 
 def _group_diff(a: np.ndarray, b: np.ndarray, group: str) -> tuple[float, float]:
@@ -85,7 +85,9 @@ def test_libcosim_is_refused_an_ssp_it_would_run_differently(packed: dict[str, P
     """libcosim applies only the first binding of a component: such an SSP is refused up front."""
     if available() is not None:
         pytest.skip(available())
-    from ejcosim.ssp import Parameter, ParameterBinding, ParameterSet, SSPError, Unit, read_ssp, write_ssp
+    from ejcosim.formats.ssd import ParameterBinding
+    from ejcosim.formats.ssp import read_ssp, write_ssp
+    from ejcosim.formats.ssv import Parameter, ParameterSet, SSPError, Unit
 
     ssp = read_ssp(packed["PTP"])
     stiffer = ParameterSet("stiffer", [Parameter("k_G[2]", "Real", 5.0e4, "N.m/rad")],
@@ -126,7 +128,7 @@ def test_rebuild_from_sources_is_bit_identical(tmp_path: Path) -> None:
     again = default_system(tmp_path).run(stop, {}, outs)
     for n in original.dtype.names:
         assert np.array_equal(original[n], again[n]), n
-    cp = ex.switches(q_start=ex.initial_posture({"mode": 2}))
+    cp = ex.switches(q_start=postures.initial_posture({"mode": 2}))
     cp["TrajectoryGenerator"] = {"mode": 2}
     a, b = default_system().run(1.0, cp, outs), default_system(tmp_path).run(1.0, cp, outs)
     assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
@@ -163,7 +165,7 @@ def test_cli_runs_the_ssp_in_libcosim(packed: dict[str, Path], tmp_path: Path) -
     """`simulate SSP --tool libcosim` and `--algorithm jacobi --clock ns` write the same CSV bytes."""
     if available() is not None:
         pytest.skip(available())
-    from ejcosim.cli import main
+    from ejcosim.cli.main import main
 
     a, b = tmp_path / "libcosim.csv", tmp_path / "fmpy.csv"
     run = ["simulate", str(packed["PTP"]), "--stop-time", "0.6"]
@@ -174,6 +176,7 @@ def test_cli_runs_the_ssp_in_libcosim(packed: dict[str, Path], tmp_path: Path) -
                  "--csv", str(a)]) == 1  # the 0.25 ms step is no multiple of Ts: refused by the controller
 
 
+@pytest.mark.slow
 def test_cli_takes_ssv_and_set_to_libcosim_and_ecos(packed: dict[str, Path], tmp_path: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     """`simulate SSP --tool libcosim|ecos --ssv ... --set ...` runs a temporary archive that binds
@@ -182,7 +185,7 @@ def test_cli_takes_ssv_and_set_to_libcosim_and_ecos(packed: dict[str, Path], tmp
     accumulated for Ecos), and the elastic FF's tip error there."""
     if available() is not None:
         pytest.skip(available())
-    from ejcosim.cli import main
+    from ejcosim.cli.main import main
 
     require_module("ecospy", "apt-get install libtbb12 && pip install ecospy==0.7.2")
     elastic = ROOT / "ssp" / "parameters" / "Table2_controller_elastic.ssv"

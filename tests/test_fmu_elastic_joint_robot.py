@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import REFERENCE
-from ejcosim.fmu import FMU, FMUError
+from ejcosim.master.fmu import FMU, FMUError
 from ejcosim.model.parameters import ALL_BASE_NAMES
 from ejcosim.model.pinocchio_reference import PinocchioArm
 
@@ -305,7 +305,7 @@ def test_encoder_quantisation(plant_path) -> None:
 def test_resonances_at_identification_posture(plant_path) -> None:
     """The linearised FMU's six FRF frequencies vs the paper's (all within 5 %), and the FMU's
     own simulated FRF peaks at the linearised resonances."""
-    from ejcosim.plant_analysis import resonance_table
+    from ejcosim.experiments.plant import resonance_table
 
     rows = resonance_table(plant_path)
     print("\n  freq   paper  linearised  simulated  deviation")

@@ -17,12 +17,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, FMUS, MODELS, ROOT, fmu_path, require_tool
-from ejcosim import experiments as ex
-from ejcosim.fmu import FMU, FMUError
-from ejcosim.master import default_system
-from ejcosim.ssp.build import EXPERIMENTS
-from ejcosim.ssp.fmu_sources import BUILD_DESCRIPTION, FMI3_FUNCTIONS, build_description, pe_exports, rebuild
+from conftest import BUILD, FMUS, MODELS, ROOT, built_once, fmu_path, lock, require_tool
+from ejcosim.experiments import runs as ex
+from ejcosim.master.fmu import FMU, FMUError
+from ejcosim.system import postures
+from ejcosim.system.archives import EXPERIMENTS
+from ejcosim.system.fmu_sources import (
+    BUILD_DESCRIPTION,
+    FMI3_FUNCTIONS,
+    build_description,
+    pe_exports,
+    rebuild,
+)
+from ejcosim.system.paper import default_system
 
 TS = 0.00025  #: the communication step (s)
 TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -110,7 +117,7 @@ def test_win64_dll_exports_exactly_fmi3(model: str) -> None:
     """binaries/x86_64-windows/<model>.dll exports exactly the FMI 3.0 functions (as the Linux
     binary does), and needs only KERNEL32 and msvcrt."""
     require_tool("x86_64-w64-mingw32-gcc", "apt-get install gcc-mingw-w64-x86-64")
-    from ejcosim.ssp.fmu_sources import pe_imports
+    from ejcosim.system.fmu_sources import pe_imports
 
     with zipfile.ZipFile(fmu3_path(model)) as z:
         name = f"binaries/x86_64-windows/{model}.dll"
@@ -153,7 +160,7 @@ def test_each_fmu_alone_is_bit_identical(model: str) -> None:
 
 def _parameters(experiment: str, ff: str) -> dict[str, dict]:
     """PTP or CP (from the square's start posture), rigid or elastic-joint feedforward."""
-    p = ex.switches() if experiment == "PTP" else ex.switches(q_start=ex.initial_posture({"mode": 2}))
+    p = ex.switches() if experiment == "PTP" else ex.switches(q_start=postures.initial_posture({"mode": 2}))
     if experiment == "CP":
         p["TrajectoryGenerator"] = {"mode": 2}
     if ff == "elastic":
@@ -190,7 +197,7 @@ def test_closed_loop_bit_identical_between_versions(experiment: str, ff: str, al
 ])
 def test_error_mid_run_names_the_fmi3_call(stimuli: list, match: str) -> None:
     """A call failing mid-run gives the same MasterError from both loops, naming the FMI 3.0 call."""
-    from ejcosim.master import MasterError
+    from ejcosim.master.execution import MasterError
 
     errors = []
     for loop in ("compiled", "python"):
@@ -212,7 +219,7 @@ def test_closed_loop_with_the_tip_monitor_bit_identical() -> None:
 
 def test_simulate_command_fmi3(tmp_path: Path) -> None:
     """`ejcosim simulate --fmi 3` writes the same CSV as the FMI 2.0 run."""
-    from ejcosim.cli import main
+    from ejcosim.cli.main import main
 
     for v in ("2", "3"):
         assert main(["simulate", "--stop-time", "0.1", "--fmi", v, "--csv", str(tmp_path / f"{v}.csv")]) == 0
@@ -221,7 +228,7 @@ def test_simulate_command_fmi3(tmp_path: Path) -> None:
 
 def test_simulate_fmi3_with_an_archive_is_one_error_line(capsys: pytest.CaptureFixture[str]) -> None:
     """--fmi with an SSP (which binds its own FMUs) is refused with one error line."""
-    from ejcosim.cli import main
+    from ejcosim.cli.main import main
 
     assert main(["simulate", str(ROOT / "ssp" / "SystemStructure.ssd"), "--fmi", "3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -328,18 +335,21 @@ def test_rebuild_from_build_description_is_bit_identical(tmp_path: Path) -> None
 
 
 #: The FMI 3.0 campaign of the suite: one FMU (the entry points are the same code for every model,
-#: fmu_cs_core.h and fmi3_cs.c; the models' own code is fuzzed through FMI 2.0 by test_fuzz.py),
-#: shorter than test_fuzz.py's; `make fuzz3` runs the long campaign on all three.
+#: fmu_cs_core.h and fmi3_cs.c; the models' own code is fuzzed through FMI 2.0 by test_fmu_fuzz.py),
+#: shorter than test_fmu_fuzz.py's; `make fuzz3` runs the long campaign on all three.
 SEQUENCES3, MUTATIONS3, SEED3 = 1000, 1000, 3
 
 
+@pytest.mark.slow
 def test_fuzz_campaign_on_fmi3() -> None:
     """tests/c/fuzz_fmu.c on the FMI 3.0 entry points (tests/c/fuzz_fmi3.h) of the MotionController:
     no crash, sanitizer report, hang, state-machine bypass, silent error or non-finite value
     returned with OK."""
     require_tool("gcc", "apt-get install gcc")
     model = "MotionController"
-    r = subprocess.run(["make", "-s", f"build/fuzz/fuzz3_{model}"], cwd=ROOT, capture_output=True, text=True)
+    with lock(f"make-{model}"):  # as test_fuzz.py: one make per model at a time
+        r = subprocess.run(["make", "-s", f"build/fuzz/fuzz3_{model}"], cwd=ROOT, capture_output=True,
+                           text=True)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
     r = subprocess.run([str(BUILD / "fuzz" / f"fuzz3_{model}"), str(SEED3), str(SEQUENCES3), str(MUTATIONS3),
@@ -357,21 +367,22 @@ def test_fuzz_campaign_on_fmi3() -> None:
 
 
 def _hostile(version: str, *node_ids: str) -> tuple[str, list[str]]:
-    """Runs test_hostile_input.py (or its tests ``node_ids``) on the FMUs of FMI ``version``;
+    """Runs test_fmu_hostile_input.py (or its tests ``node_ids``) on the FMUs of FMI ``version``;
     returns pytest's summary line and the failed tests."""
     env = dict(os.environ, EJCOSIM_TEST_FMI=version, PYTHONPATH=str(ROOT / "python"))
-    target = [f"tests/test_hostile_input.py::{n}" for n in node_ids] or ["tests/test_hostile_input.py"]
+    target = ([f"tests/test_fmu_hostile_input.py::{n}" for n in node_ids]
+              or ["tests/test_fmu_hostile_input.py"])
     r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf", *target],
                        capture_output=True, text=True, env=env, timeout=900, cwd=ROOT)
-    failed = re.findall(r"^FAILED tests/test_hostile_input.py::(\S+)", r.stdout, re.M)
+    failed = re.findall(r"^FAILED tests/test_fmu_hostile_input.py::(\S+)", r.stdout, re.M)
     return r.stdout.strip().splitlines()[-1], failed
 
 
 @pytest.mark.slow
 def test_hostile_input_campaign_on_fmi3() -> None:
-    """Every regression test of the hostile-input campaign (test_hostile_input.py) on the FMI 3.0
+    """Every regression test of the hostile-input campaign (test_fmu_hostile_input.py) on the FMI 3.0
     variants (EJCOSIM_TEST_FMI=3) gives the FMI 2.0 variants' result: passes, or fails there too
-    (then test_hostile_input.py reports it for FMI 2.0); only the memory-callback test, one per FMU,
+    (then test_fmu_hostile_input.py reports it for FMI 2.0); only the memory-callback test, one per FMU,
     does not apply (FMI 3.0 has no memory callbacks)."""
     tail, failed = _hostile("3")
     print("\n" + tail)
@@ -385,24 +396,24 @@ def test_hostile_input_campaign_on_fmi3() -> None:
 
 
 @pytest.fixture(scope="module")
-def archives(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Path]]:
-    """The PTP and CP archives packed with the FMI 2.0 and with the FMI 3.0 FMUs (as `make ssp`)."""
-    from ejcosim.ssp.build import pack
+def archives(tmp_path_factory: pytest.TempPathFactory,
+             packed_archives: dict[str, Path]) -> dict[str, dict[str, Path]]:
+    """The PTP and CP archives packed with the FMI 2.0 and with the FMI 3.0 FMUs (as `make ssp`),
+    each once per test run."""
+    from ejcosim.system.archives import pack
 
-    out = {}
-    for v, d in (("2", FMUS), ("3", FMUS / "fmi3")):
-        folder = tmp_path_factory.mktemp(f"ssp{v}")
-        out[v] = {p.stem: p for p in pack(folder, d, quiet=True)}
-    return out
+    fmi3 = built_once(tmp_path_factory, "ssp3", lambda d: pack(d, FMUS / "fmi3", quiet=True))
+    return {"2": packed_archives, "3": {p.stem: p for p in sorted(fmi3.glob("*.ssp"))}}
 
 
 @pytest.mark.parametrize("experiment", [e.name for e in EXPERIMENTS])
+@pytest.mark.slow
 def test_fmi3_archive_in_the_master_and_ecos(experiment: str, archives: dict[str, dict[str, Path]]) -> None:
     """The archive binding the FMI 3.0 FMUs runs bit-identically to the FMI 2.0 archive in the
     project's master (Jacobi) and in Ecos (ecospy 0.7.2 loads FMI 3.0 FMUs: its log says "Loading FMI
     version 3..."), and Ecos agrees with the master."""
     from conftest import require_module
-    from ejcosim.ssp import run_ssp
+    from ejcosim.master.loader import run_ssp
 
     a2, a3 = archives["2"][experiment], archives["3"][experiment]
     with zipfile.ZipFile(a3) as z:
@@ -412,7 +423,7 @@ def test_fmi3_archive_in_the_master_and_ecos(experiment: str, archives: dict[str
     m3 = run_ssp(a3, stop, outputs=outs, algorithm="jacobi", clock="accumulated")
     assert all(np.array_equal(m2[n], m3[n]) for n in m2.dtype.names)
     require_module("ecospy", "apt-get install libtbb12 && pip install ecospy==0.7.2")
-    from ejcosim.ssp.ecos import run_ecos
+    from ejcosim.master.ecos import run_ecos
 
     e3 = run_ecos(a3, stop, outputs=outs)
     e2 = run_ecos(a2, stop, outputs=outs)
@@ -434,8 +445,8 @@ def test_libcosim_refuses_the_fmi3_archive_naming_the_version(archives: dict[str
     from conftest import require_module
 
     require_module("libcosimpy", "pip install libcosimpy==0.0.6")
-    from ejcosim.ssp.cosim import run_libcosim
-    from ejcosim.ssp.ssv import SSPError
+    from ejcosim.formats.ssv import SSPError
+    from ejcosim.master.libcosim import run_libcosim
 
     with pytest.raises(SSPError, match="Unsupported FMI version"):
         run_libcosim(archives["3"]["PTP"], outputs=["ElasticJointRobot.theta_M"], stop_time=0.1)

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, fmu_path
-from ejcosim.elastic_experiments import open_loop_ff
-from ejcosim.fmu import FMU, FMUError
+from ejcosim.experiments.elastic import open_loop_ff
+from ejcosim.master.fmu import FMU, FMUError
 from ejcosim.model import codegen, symbolic
 from ejcosim.model.paramsets import read_ssv
 
@@ -156,9 +156,9 @@ def test_ssp_selects_the_elastic_ff_and_libcosim_agrees_exactly(tmp_path: Path) 
     Jacobi timing); libcosim and the fmpy master (Jacobi, ns clock) give identical trajectories."""
     import shutil
 
-    from ejcosim.ssp import run_ssp
-    from ejcosim.ssp.build import pack
-    from ejcosim.ssp.cosim import available, run_libcosim
+    from ejcosim.master.libcosim import available, run_libcosim
+    from ejcosim.master.loader import run_ssp
+    from ejcosim.system.archives import pack
 
     why = available()
     if why is not None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import REFERENCE, fmu_path
-from ejcosim.fmu import FMU, FMUError
+from ejcosim.master.fmu import FMU, FMUError
 from ejcosim.model.parameters import ALL_BASE_NAMES
 from ejcosim.model.paramsets import load_paper_tables, table3
 from ejcosim.model.pinocchio_reference import PinocchioArm
@@ -454,6 +454,7 @@ def test_observer_tracks_the_plants_link_velocity(move_runs) -> None:
     assert dwell <= 0.05, dwell
 
 
+@pytest.mark.slow
 def test_observer_friction_model_matters_in_the_dwell(move_runs) -> None:
     """An observer without Coulomb friction mis-estimates the ringing against stuck motors."""
     _, dwell_stick_slip = _observer_errors(move_runs["default"])
@@ -462,6 +463,7 @@ def test_observer_friction_model_matters_in_the_dwell(move_runs) -> None:
     assert move <= 0.05
 
 
+@pytest.mark.slow
 def test_observer_substeps_converged(move_runs) -> None:
     """One RK4 step per Ts is enough for the stick-slip observer: 8 sub-steps change the link
     velocity estimate by < 1e-4 of its RMS (measured ~1e-6)."""
@@ -470,6 +472,7 @@ def test_observer_substeps_converged(move_runs) -> None:
     assert rms(a - b) < 1e-4 * rms(b)
 
 
+@pytest.mark.slow
 def test_feedforward_carries_the_move(move_runs) -> None:
     """With ideal parameters the rigid-joint feedforward is most of the command (the paper's
     Fig. 9). tau_FF1's integral part is cancelled by the servo's integrator (both are large

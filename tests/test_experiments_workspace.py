@@ -1,4 +1,4 @@
-"""The elastic FF in every master ordering and from every rest (ejcosim.workspace): the timing the
+"""The elastic FF in every master ordering and from every rest (ejcosim.experiments.workspace): the timing the
 controller finds from the stamps, its refusals of bad stamps, the seeded move generators, and the
 tip error on a sample of the workspace's moves."""
 
@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import fmu_path
-from ejcosim import workspace as ws
-from ejcosim.fmu import FMU
-from ejcosim.master import default_system
+from ejcosim.experiments import workspace as ws
+from ejcosim.master.fmu import FMU
 from ejcosim.model.geometry import JOINT_LIMITS
 from ejcosim.names import EJR, MC
+from ejcosim.system.paper import default_system
 
 TS = 0.00025
 Q_A = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])

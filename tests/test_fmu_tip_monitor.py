@@ -10,18 +10,18 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import fmu_path
-from ejcosim import experiments as ex
-from ejcosim import tip_measurement as tmm
-from ejcosim.fmu import FMU
-from ejcosim.master import default_system
+from ejcosim.experiments import runs as ex
+from ejcosim.experiments import tip as tmm
+from ejcosim.formats.results import column
+from ejcosim.master.fmu import FMU
 from ejcosim.model import symbolic
-from ejcosim.results import column
+from ejcosim.system.paper import default_system
 
 EJR, TM = "ElasticJointRobot", "TipMonitor"
 H = 0.00025
 #: The ideal sensor: no noise, bias, scale error, quantisation (its low-pass stays: it is inverted).
 IDEAL = {"acc_noise_psd": 0.0, "acc_bias": [0.0] * 3, "acc_scale_error": [0.0] * 3, "acc_lsb": 0.0}
-OUTS = list(tmm.MONITOR_OUTPUTS) + [f"{EJR}.theta_M", f"{EJR}.theta_L", f"{EJR}.p_tip"]
+OUTS = list(tmm.MONITOR_OUTPUTS) + [f"{EJR}.theta_M", f"{EJR}.theta_L", f"{EJR}.p_tip", f"{EJR}.p_motor_tip"]
 
 
 def _ptp(plant: dict | None = None, monitor: dict | None = None, stop: float = 2.1) -> np.ndarray:
@@ -49,24 +49,60 @@ def test_fmu_equals_the_offline_filter(plant: dict, monitor: dict) -> None:
         assert d <= tol, name
 
 
-def test_deflection_model_cuts_the_move_error() -> None:
-    """The model-based gear deflection in the low-frequency path (the rigid-body model's torque along
-    the encoder motion over K_G) removes most of the deflection the encoders do not see: the
-    default sensor's error during the PTP moves (both high-passed at 3 Hz, the static sag out) drops
-    from ~250 µm without it to ~40 µm (docs/tip_monitor.md), and the residual after each move stays
-    within 5 % of the true one."""
-    p = ex.switches()
-    timing = ex.ptp_timing(p)
+def _moves_and_dwells() -> tuple[list[tuple[float, float]], list[tuple[float, float]], float]:
+    """The PTP run's two moves and dwells (s) and its end (s)."""
+    timing = ex.ptp_timing(ex.switches())
     moves = timing.move_windows(2)
-    dwells = [(b, b + timing.T_dwell) for _, b in moves]
-    err = {}
-    for on in (0, 1):
-        r = _ptp(None, {"deflection_model": on}, stop=timing.t_start + 2 * (timing.T_move + timing.T_dwell))
-        err[on] = tmm.move_error(r, moves)["rms_um"]
+    stop = timing.t_start + 2 * (timing.T_move + timing.T_dwell)
+    return moves, [(b, b + timing.T_dwell) for _, b in moves], stop
+
+
+@pytest.mark.slow
+def test_move_error_is_the_sensors_own() -> None:
+    """The deflection model (the link dynamics driven by the encoders) leaves the filter's own move
+    error below 1 µm (ideal sensor; both high-passed at 3 Hz, the static sag out); with the default
+    sensor the error is within the bound its error budget implies (0.1 % scale error and noise,
+    docs/tip_monitor.md) or 10 µm, and the residual after each move stays within 5 % of the true one,
+    with and without TVFB; without the model the error is ~250 µm. The bound's scale term agrees with
+    the filter's response to the scale error alone within 5 %."""
+    moves, dwells, stop = _moves_and_dwells()
+    plant, mon = ex.defaults(EJR), ex.defaults(TM)
+    scale = max(abs(plant[f"acc_scale_error[{i}]"]) for i in (1, 2, 3))
+    noise = tmm.noise_bound_um(plant["acc_noise_psd"], mon["f_c"], mon["filter_order"], H,
+                               bandwidth=plant["acc_bandwidth"])
+    ideal = _ptp(IDEAL, stop=stop)
+    own = tmm.move_error(ideal, moves)["rms_um"]
+    scale_um = tmm.scale_error_bound_um(ideal, moves, scale)
+    bound = tmm.move_error_bound_um(scale_um, noise)
+    s = tmm.FilterSettings.from_fmu()
+    th, acc = column(ideal, f"{EJR}.theta_M"), column(ideal, f"{EJR}.acc")
+    base, scaled = (tmm.offline_filter(th, a, H, s)["p_acc_est"] for a in (acc, acc * (1 + scale)))
+    alone = tmm._move_error(ideal["time"], scaled, base, moves, tmm.RESIDUAL_HP)["rms_um"]
+    print(f"ideal sensor {own:.2f} um; bound: scale {scale_um:.2f} um (the filter's response to it alone "
+          f"{alone:.2f} um), noise {noise:.2f} um, together {bound:.2f} um")
+    assert own < 1.0
+    assert abs(scale_um / alone - 1) < 0.05
+    for tvfb in (True, False):
+        p = ex.switches(tvfb=tvfb)
+        r = default_system(monitor=True).run(stop, p, OUTS)
+        err = tmm.move_error(r, moves)["rms_um"]
         ratios = [x["ratio"] for x in tmm.residual_pair(r, dwells)]
-        print(f"deflection_model={on}: move error {err[on]:.1f} um RMS, residual est/true {ratios}")
+        without = tmm.move_error_without_deflection_model(r, moves)
+        print(f"TVFB {tvfb}: move error {err:.2f} um RMS (bound {bound:.2f} um; without the model "
+              f"{without:.0f} um), residual est/true {ratios}")
         assert all(abs(x - 1) < 0.05 for x in ratios), ratios
-    assert err[0] > 200 and err[1] < 50, err
+        assert err <= max(10.0, bound), (err, bound)
+        assert without > 200
+
+
+def test_virtual_motor_tip_is_the_forward_kinematics_of_the_encoders() -> None:
+    """With the deflection model the monitor evaluates the motor posture's forward kinematics at every
+    other sample, linear in between: its virtual motor tip stays within 10 µm of the plant's exact
+    one through the PTP moves (measured: 5 µm at most, 1.6 µm RMS)."""
+    r = _ptp(IDEAL)
+    d = np.linalg.norm(column(r, f"{TM}.p_motor_tip") - column(r, f"{EJR}.p_motor_tip"), axis=1)[2:]
+    print(f"virtual motor tip: max {d.max() * 1e6:.2f} um, RMS {np.sqrt(np.mean(d**2)) * 1e6:.2f} um")
+    assert d.max() < 10e-6
 
 
 def test_ideal_sensor_with_link_kinematics_tracks_the_true_point() -> None:
@@ -167,7 +203,7 @@ def test_filter_settings_follow_the_fmu() -> None:
 
 def test_cli_simulate_with_the_monitor(tmp_path, capsys: pytest.CaptureFixture) -> None:
     """`simulate --monitor` records the measured tip; without it, asking for it is one error line."""
-    from ejcosim.cli import main as cli_main
+    from ejcosim.cli.main import main as cli_main
 
     csv = tmp_path / "run.csv"
     assert cli_main(["simulate", "--monitor", "--stop-time", "0.05", "--output", f"{TM}.p_tip_est",

@@ -1,4 +1,4 @@
-"""Bounded archives and files (ejcosim.archives): ZIP bombs, lying ZIP directories, archives of
+"""Bounded archives and files (ejcosim.formats.limits): ZIP bombs, lying ZIP directories, archives of
 10 000 members, nested FMUs, hostile member paths and oversized files are refused with one
 message naming the member and the limit, quickly and in little memory; the package's own
 archives stay far inside the limits. Every hostile archive is built here, in tmp_path."""
@@ -19,11 +19,11 @@ from pathlib import Path
 
 import pytest
 from conftest import MODELS, ROOT, fmu_path
-from ejcosim import archives
-from ejcosim.archives import LIMITS, ArchiveError
-from ejcosim.fmu import FMU
-from ejcosim.ssp import read_ssp
-from ejcosim.ssp.check import model_info
+from ejcosim.formats import limits as archives
+from ejcosim.formats.limits import LIMITS, ArchiveError
+from ejcosim.formats.ssp import read_ssp
+from ejcosim.master.check import model_info
+from ejcosim.master.fmu import FMU
 
 _MiB = 1 << 20
 
@@ -97,7 +97,7 @@ def _ssp_with(path: Path, resources: dict[str, bytes]) -> Path:
 def _packed() -> dict[str, Path]:
     """The package's archives, packed from ssp/ and fmus/ into a temporary folder once (a fresh
     checkout's `make test` builds the FMUs, not the archives)."""
-    from ejcosim.ssp.build import pack
+    from ejcosim.system.archives import pack
 
     out = Path(tempfile.mkdtemp(prefix="ejcosim_archives_"))
     return {p.stem: p for p in pack(out, quiet=True)}
@@ -114,16 +114,17 @@ def _ptp() -> Path:
 #: the SSP commands use imported before, so that the figure is the refusal's, not Python's import
 #: time), peak RSS of the whole process (MB, peak_rss: the child's own, not pytest's).
 #: The modules the CLI imports when it runs an SSP command (parser set-up included).
-_CLI_MODULES = ("ejcosim.cli", "ejcosim.cli_args", "ejcosim.experiments", "ejcosim.identification.cli",
-                "ejcosim.master", "ejcosim.ssp.check", "ejcosim.ssp.cli", "ejcosim.ssp.run",
-                "ejcosim.ssp.schema", "ejcosim.sweep.cli")
+_CLI_MODULES = ("ejcosim.cli.main", "ejcosim.formats.assignments", "ejcosim.experiments.runs",
+                "ejcosim.cli.identification",
+                "ejcosim.master", "ejcosim.master.check", "ejcosim.cli.ssp", "ejcosim.master.loader",
+                "ejcosim.formats.schema", "ejcosim.cli.sweep")
 _MEASURE = """
 import contextlib, importlib, io, json, sys, time
 sys.path.insert(0, TESTS)
 from peak_rss import peak_rss_mb
 for m in MODULES:
     importlib.import_module(m)
-from ejcosim.cli import main
+from ejcosim.cli.main import main
 err = io.StringIO()
 t = time.perf_counter()
 with contextlib.redirect_stderr(err):
@@ -152,7 +153,7 @@ def _cli_here(*args: str) -> dict:
 
     for m in _CLI_MODULES:  # imported before: the figures are the call's
         importlib.import_module(m)
-    from ejcosim.cli import main
+    from ejcosim.cli.main import main
 
     err = io.StringIO()
     tracemalloc.start()
@@ -178,6 +179,7 @@ def _one_error_line(res: dict, *needles: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_ssd_bomb_refused_fast_in_little_memory(tmp_path: Path) -> None:
     """The reported case: a 3 MB .ssp whose SystemStructure.ssd inflates to 3 GB. `ejcosim simulate`
     refuses it from the ZIP directory in < 1 s with < 200 MB peak RSS, in one `error:` line
@@ -189,6 +191,7 @@ def test_ssd_bomb_refused_fast_in_little_memory(tmp_path: Path) -> None:
     assert res["seconds"] < 1.0 and res["rss_mb"] < 200, res
 
 
+@pytest.mark.slow
 def test_lying_directory_stops_at_the_cap(tmp_path: Path) -> None:
     """The same 3 GB stream under a directory entry that declares 1 kB, or 10 MB (within the
     limits): stream-read with a cap, it is refused after at most the declared bytes."""
@@ -202,6 +205,7 @@ def test_lying_directory_stops_at_the_cap(tmp_path: Path) -> None:
     assert res["seconds"] < 1.0 and res["heap_mb"] < 200, res
 
 
+@pytest.mark.slow
 def test_fmu_bomb_inside_an_ssp_refused(tmp_path: Path) -> None:
     """An SSP whose plant FMU holds a binary inflating to 3 GB: refused while reading the SSP, from
     the FMU's own directory, naming the FMU, the member and the limit."""

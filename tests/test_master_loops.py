@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, require_tool
-from ejcosim.fmu import FMU
-from ejcosim.master import CLOSED_LOOP_CONNECTIONS, MasterError, default_system
+from ejcosim.master.execution import MasterError
+from ejcosim.master.fmu import FMU
+from ejcosim.system.paper import CLOSED_LOOP_CONNECTIONS, default_system
 
 H = 0.00025
 #: Recorded outputs of all three components: some carried by connections (u, theta_M, q_ref),
@@ -38,10 +39,11 @@ def _reference(stop: float, algorithm: str) -> dict[str, np.ndarray]:
             f.setup_experiment(0.0)
             f.enter_initialization_mode()
 
+        def fetch(dst: str) -> dict[str, object]:
+            return {c.dst_var: fmus[c.src].get(c.src_var) for c in CLOSED_LOOP_CONNECTIONS if c.dst == dst}
+
         def transfer(dst: str) -> None:
-            for c in CLOSED_LOOP_CONNECTIONS:
-                if c.dst == dst:
-                    fmus[dst].set({c.dst_var: fmus[c.src].get(c.src_var)})
+            fmus[dst].set(fetch(dst))
 
         for _ in range(2):
             for n in m.order:
@@ -62,9 +64,10 @@ def _reference(stop: float, algorithm: str) -> dict[str, np.ndarray]:
                 spec, v = events[k]
                 name, _, var = spec.partition(".")
                 fmus[name].set({var: v})
-            if algorithm == "jacobi":
+            if algorithm == "jacobi":  # every output at t read before any input is set
+                inputs = {n: fetch(n) for n in m.order}
                 for n in m.order:
-                    transfer(n)
+                    fmus[n].set(inputs[n])
                 for n in m.order:
                     fmus[n].step(H)
             else:
@@ -99,7 +102,7 @@ def test_master_loop_equals_plain_loop(algorithm: str, loop: str) -> None:
 def test_compiled_loop_python_loop_and_c_harness_agree(tmp_path: Path, algorithm: str, clock: str) -> None:
     """Every algorithm and clock, with stimuli, parameters and recorded outputs (carried by
     transfers and not): the three loops bit-identical."""
-    from ejcosim.bench import HARNESS, build_c_program
+    from ejcosim.bench.main import HARNESS, build_c_program
 
     require_tool("gcc", "apt-get install gcc")
     exe = build_c_program(tmp_path, "closed_loop_harness", [HARNESS])
@@ -156,7 +159,8 @@ def test_without_a_compiler_the_python_loop_runs_with_one_warning(tmp_path: Path
     Python loop and warns once, naming why; "compiled" raises MasterError."""
     script = """
 import warnings
-from ejcosim.master import MasterError, default_system
+from ejcosim.master import MasterError
+from ejcosim.system.paper import default_system
 with warnings.catch_warnings(record=True) as w:
     warnings.simplefilter("always")
     for _ in range(2):
@@ -191,7 +195,7 @@ def _fake_fmi_run(jacobi: bool, fail: tuple[str, int, int] | None) -> tuple[list
     ejl_run's status and its state."""
     import ctypes
 
-    from ejcosim import _loop
+    from ejcosim.master import _loop
 
     lib = _loop.library()
     log: list[tuple] = []
@@ -246,7 +250,8 @@ def test_compiled_loop_calls_and_failure_reports(jacobi: bool) -> None:
     at2 = log[log.index(("set", 1, ((7, 0.5),))):][:6]  # step 2: stimulus first
     transfer = [("get", 1, (5, 6)), ("set", 2, ((1, 15.0), (2, 16.0)))]
     steps = [("step", 1, 0.5, 0.25), ("step", 2, 0.5, 0.25)]
-    assert at2 == [("set", 1, ((7, 0.5),))] + (transfer + steps if jacobi else
+    # Jacobi: every get of the step before any set; Gauss-Seidel: each component's get just before its step
+    assert at2 == [("set", 1, ((7, 0.5),))] + ([transfer[0], steps[0], transfer[1], steps[1]] if jacobi else
                                                [steps[0]] + transfer + [steps[1]]) + [("get", 2, (9,))]
     assert len(log) == 10 * 5 + 1  # per step: 2 steps, 1 transfer (get, set), 1 recorder; 1 stimulus
     for fail, call, comp, k in ((("get", 1, 4), 0, 0, 3), (("set", 2, 2), 1, 1, 1), (("step", 2, 7), 2, 1, 6),

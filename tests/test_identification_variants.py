@@ -1,4 +1,4 @@
-"""Issue 12: identification of a robot that is not the nominal one, driven by its factory controller.
+"""Identification of a robot that is not the nominal one, driven by its factory controller.
 
 A seeded variant of the nominal TV800 (ejcosim.model.perturb) plays the robot in the plant FMU; the
 MotionController FMU stays as it is (its model: the nominal set). The generator, the controller
@@ -12,9 +12,10 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import ROOT, fmu_path
-from ejcosim.fmu import FMU
-from ejcosim.identification import acquire, cli, elastic, pipeline, report, validate
+from ejcosim.cli import identification as cli
+from ejcosim.identification import acquire, elastic, pipeline, report, validate
 from ejcosim.identification import simulator as sm
+from ejcosim.master.fmu import FMU
 from ejcosim.model import perturb
 from ejcosim.model.paramsets import read_ssv
 from ejcosim.model.resonances import ID_POSTURE
@@ -62,6 +63,7 @@ def test_logs_record_the_controller_that_ran() -> None:
     assert np.allclose(setup.gains[1 + 6 * 3:1 + 6 * 4], 0.3)  # the law's k_PV slot
 
 
+@pytest.mark.slow
 def test_simulator_starts_where_the_mismatched_robot_starts(variant) -> None:
     """The variant under the nominal controller is not at rest before the step (the controller
     holds its own model's gravity torque); the simulator with the variant's parameters, started
@@ -81,12 +83,13 @@ def test_simulator_starts_where_the_mismatched_robot_starts(variant) -> None:
 
 
 @pytest.mark.parametrize("seed", [2, 5])
+@pytest.mark.slow
 def test_variant_identified_end_to_end(tmp_path, seed: int) -> None:
     """A variant, the --quick settings with step 1's full PRBS records (with the quick two, the
     ARX reading of one anti-resonance lands 3.05 % off), the unchanged controller: every check the
     CLI prints holds. Seed 2 (soft joint 2: step 2's MX2 was 5.2–5.5 % off before pass b put IA1,
     IA2 and d_M on the motor and the torque got its low-pass before the decimation) and seed 5
-    (before issue 12's step-3 fixes: no step-4 fit, the observer diverged in the TVFB check)."""
+    (before the step-3 fixes for such robots: no step-4 fit, the observer diverged in the TVFB check)."""
     variant = perturb.perturb_robot(seed, NOMINAL, PARAMS / "TV800_nominal.md")
     path = perturb.write_variant(variant, tmp_path / f"robot{seed}.ssv")[0]
     a = cli.add_arguments(__import__("argparse").ArgumentParser()).parse_args(

@@ -1,7 +1,8 @@
-"""The Python readers' fuzz campaign in the suite (tests/fuzz_readers.py): 10^4 mutated inputs
-each for the SSD, SSV, SSP-archive and CSV-log readers and validate-ssv, derandomized; every input
-ends in a result or an EjcosimError with a message (no other exception, no input over 2 s, peak
-RSS under 500 MB). `make fuzz` runs 10^5 per reader with the campaign's seed."""
+"""The Python readers' fuzz campaign in the suite (tests/fuzz_readers.py): 2 500 mutated inputs
+(10^4 with EJCOSIM_FULL_CAMPAIGNS=1) each for the SSD, SSV, SSP-archive and CSV-log readers and
+validate-ssv, derandomized; every input ends in a result or an EjcosimError with a message (no
+other exception, no input over 2 s, peak RSS under 500 MB). `make fuzz` runs 10^5 per reader with
+the campaign's seed, then this test at its full size."""
 
 from __future__ import annotations
 
@@ -11,13 +12,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import ROOT, fmu_path, require_module
+import pytest
+from conftest import ROOT, campaign, fmu_path, require_module
 
-#: Inputs per reader in the suite.
-INPUTS = 10_000
+#: Inputs per reader in the suite (with EJCOSIM_FULL_CAMPAIGNS=1: 10^4).
+INPUTS = campaign(2_500, 10_000)
 READERS = ("ssd", "ssv", "archive", "csv", "validate-ssv")
 
 
+@pytest.mark.slow
 def test_readers_fuzz_campaign(tmp_path: Path) -> None:
     require_module("hypothesis", "pip install -r requirements.txt")
     fmu_path("ElasticJointRobot")

@@ -20,8 +20,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import REFERENCE, ROOT
+from ejcosim.constants import FLANGE_TCP, GRAVITY
 from ejcosim.model import codegen, symbolic
-from ejcosim.model.geometry import BASE_HEIGHT, FLANGE_TCP, GRAVITY, JOINT_LIMITS
+from ejcosim.model.geometry import BASE_HEIGHT, JOINT_LIMITS
 from ejcosim.model.parameters import BASE_NAMES, NPI, base_vector
 from ejcosim.model.pinocchio_reference import PinocchioArm, build_model
 

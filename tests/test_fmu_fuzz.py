@@ -1,7 +1,8 @@
-"""The bounded, seeded fuzz campaign of every FMU (issue 11): random FMI call sequences with hostile
+"""The bounded, seeded fuzz campaign of every FMU: random FMI call sequences with hostile
 values and mutated serialized states (tests/c/fuzz_fmu.c under the complete sanitizer set, the
 Makefile's SANITIZERS), the grid's extremes, and the libFuzzer target on deserialisation and the
-steps after it (tests/c/fuzz_deserialize.c). `make fuzz` runs the long campaign."""
+steps after it (tests/c/fuzz_deserialize.c). `make fuzz` runs the long campaign, then this one at
+its full size (EJCOSIM_FULL_CAMPAIGNS=1)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,12 @@ import re
 import shutil
 import subprocess
 
-from conftest import BUILD, ROOT, fmu_path, require_tool
+import pytest
+from conftest import BUILD, ROOT, campaign, fmu_path, lock, require_tool
 
-#: The suite's campaign: call sequences and state mutations per FMU, the seed, CPU seconds per sequence.
-SEQUENCES, MUTATIONS, SEED, HANG_S = 10_000, 10_000, 1, 2
+#: The suite's campaign: call sequences and state mutations per FMU (10 000 each with
+#: EJCOSIM_FULL_CAMPAIGNS=1, as `make fuzz` runs it), the seed, CPU seconds per sequence.
+SEQUENCES, MUTATIONS, SEED, HANG_S = campaign(2_000, 10_000), campaign(2_000, 10_000), 1, 2
 #: libFuzzer executions per FMU in the suite.
 LIBFUZZER_RUNS = 3000
 
@@ -22,7 +25,10 @@ SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error", "ERROR: LeakSan
 
 def _make(target: str) -> None:
     """Builds a fuzz binary with the Makefile's rule (one definition of the flags)."""
-    r = subprocess.run(["make", "-s", target], cwd=ROOT, capture_output=True, text=True)
+    # one make per model at a time: another test process may be building this binary or another
+    # of the same model (they share its build/<model>/ prerequisites); other models build meanwhile
+    with lock("make-" + target.rsplit("_", 1)[1]):
+        r = subprocess.run(["make", "-s", target], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
 
 
@@ -31,6 +37,7 @@ def _fuzz_env() -> dict[str, str]:
                 UBSAN_OPTIONS="print_stacktrace=1")
 
 
+@pytest.mark.slow
 def test_grid_extremes_refused_cleanly(model: str) -> None:
     """fmi2DoStep with h = 1e296 and DBL_MAX, a tiny first step then normal ones, and restored states
     with extreme grid fields (a tiny step on the current point, the index at 2^53 or where
@@ -50,8 +57,9 @@ def test_grid_extremes_refused_cleanly(model: str) -> None:
     assert cases == 19 and restored >= 2  # some extreme grids pass the restore checks and are stepped
 
 
+@pytest.mark.slow
 def test_fuzz_campaign(model: str) -> None:
-    """>= 10 000 sequences and 10 000 state mutations: no crash, sanitizer report, hang (2 s of CPU
+    """SEQUENCES call sequences and MUTATIONS state mutations: no crash, sanitizer report, hang (2 s of CPU
     per sequence), state-machine bypass, silent error or non-finite value returned with fmi2OK."""
     require_tool("gcc", "apt-get install gcc")
     fmu_path(model)
@@ -70,6 +78,7 @@ def test_fuzz_campaign(model: str) -> None:
     assert calls > 20 * SEQUENCES
 
 
+@pytest.mark.slow
 def test_libfuzzer_deserialize(model: str) -> None:
     """The libFuzzer target on fmi2DeSerializeFMUstate/fmi2SetFMUstate and hostile steps after the
     restore, under the complete sanitizer set: a bounded, seeded run."""
@@ -78,7 +87,8 @@ def test_libfuzzer_deserialize(model: str) -> None:
     fmu_path(model)
     _make(f"build/fuzz/libfuzz_{model}")
     r = subprocess.run([str(BUILD / "fuzz" / f"libfuzz_{model}"), f"-seed={SEED}", f"-runs={LIBFUZZER_RUNS}",
-                        "-timeout=2", "-len_control=0", "-max_len=512"],
+                        "-timeout=2", "-len_control=0", "-max_len=512",
+                        f"-artifact_prefix={BUILD / 'fuzz'}/"],  # a finding's input lands in build/
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-4000:]
     assert f"Done {LIBFUZZER_RUNS} runs" in r.stderr

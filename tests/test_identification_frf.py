@@ -1,4 +1,5 @@
-"""Issue 12, step 1 on robots that are not the nominal one: the test postures and the reading rates.
+"""Step 1 of the identification on robots that are not the nominal one: the test postures and the
+reading rates.
 
 * Joint 4 at the wrist posture (θ5 = 90°): at the paper's posture axes 4 and 6 are collinear and, in
   perturbed robot seed 1, joint 4's FRF has two close gear modes (its own and joint 6's) whose
@@ -21,9 +22,8 @@ from conftest import ROOT
 from ejcosim.identification import acquire, frf, initial
 from ejcosim.identification.data import Log
 from ejcosim.identification.evaluate import plant_posture
-from ejcosim.identification.validate import fmu_values
 from ejcosim.model import perturb
-from ejcosim.model.paramsets import read_ssv
+from ejcosim.model.paramsets import fmu_values, read_ssv
 from ejcosim.model.resonances import ID_POSTURE, joint_frf
 
 PARAMS = ROOT / "ssp" / "parameters"
@@ -106,7 +106,7 @@ def _chain_log() -> tuple[Log, np.ndarray, np.ndarray]:
     b[3, 0] = 1 / jm
     f_z = np.sqrt(sla.eigh(k[1:, 1:], m[1:, 1:], eigvals_only=True)) / (2 * np.pi)
     f_p = np.sqrt(np.abs(sla.eigh(k, m, eigvals_only=True)))[1:] / (2 * np.pi)
-    ts, n = acquire.TS, 16000
+    ts, n = acquire.STEP, 16000
     ad, bd, *_ = sig.cont2discrete((a, b, np.eye(6), np.zeros((6, 1))), ts)
     rng = np.random.default_rng(0)
     us, ths = [], []

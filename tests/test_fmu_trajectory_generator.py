@@ -11,10 +11,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import fmu_path
-from ejcosim.fmu import FMU, FMUError
-from ejcosim.model.geometry import FLANGE_TCP, JOINT_LIMITS, N_G, forward_kinematics
+from ejcosim.constants import FLANGE_TCP
+from ejcosim.master.fmu import FMU, FMUError
+from ejcosim.model.geometry import JOINT_LIMITS, N_G, forward_kinematics
 from ejcosim.model.pinocchio_reference import build_model
-from ejcosim.trajectory import BETA, frames, inverse_kinematics, square_corners, tool_down_rotation
+from ejcosim.model.trajectory import BETA, frames, inverse_kinematics, square_corners, tool_down_rotation
 
 H = 0.00025
 NJ = 6

@@ -1,4 +1,4 @@
-"""The compile-and-cache helper (ejcosim.cbuild): one build per source, a cache hit without the
+"""The compile-and-cache helper (ejcosim.master.cbuild): one build per source, a cache hit without the
 compiler, and the most recently used libraries of a prefix kept when sources change (checkouts
 sharing the cache do not evict each other's)."""
 
@@ -9,7 +9,7 @@ import os
 import time
 
 import pytest
-from ejcosim import cbuild
+from ejcosim.master import cbuild
 
 pytestmark = pytest.mark.skipif(cbuild.compiler() is None, reason="needs a C compiler (gcc or cc)")
 

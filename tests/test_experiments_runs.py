@@ -1,5 +1,5 @@
 """The closed loop under the fmpy master: master semantics, the paper's experiments' figures of
-merit (SPEC 4, 7, 10; issue acceptance), and the linearised loop."""
+merit (SPEC 4, 7, 10), and the linearised loop."""
 
 from __future__ import annotations
 
@@ -9,10 +9,13 @@ import sys
 import numpy as np
 import pytest
 from conftest import ROOT
-from ejcosim import experiments as ex
-from ejcosim.closed_loop import Gains, track_mode, tvfb_gain_margin
-from ejcosim.master import Connection, Master, MasterError, default_system, write_csv
+from ejcosim import metrics
+from ejcosim.experiments import runs as ex
+from ejcosim.master.execution import Connection, Master, MasterError, write_csv
+from ejcosim.model.closed_loop import Gains, track_mode, tvfb_gain_margin
 from ejcosim.model.paramsets import read_ssv
+from ejcosim.system import postures
+from ejcosim.system.paper import default_system
 
 H = 0.00025
 
@@ -23,7 +26,7 @@ def ptp() -> dict[str, ex.Run]:
 
 
 @pytest.fixture(scope="module")
-def timing() -> ex.PTPTiming:
+def timing() -> metrics.PTPTiming:
     return ex.ptp_timing({})
 
 
@@ -87,6 +90,7 @@ def test_csv_is_complete_or_absent(tmp_path) -> None:
     assert not list(tmp_path.glob("*.tmp"))
 
 
+@pytest.mark.slow
 def test_cli_simulate(tmp_path) -> None:
     out = tmp_path / "sim.csv"
     p = subprocess.run([sys.executable, "-m", "ejcosim", "simulate", "--stop-time", "0.05", "--set",
@@ -107,7 +111,7 @@ def test_cli_simulate(tmp_path) -> None:
 
 
 def test_observer_tracks_link_velocity(ptp, timing) -> None:
-    e = ex.observer_error(ptp["FF + TVFB"], timing)
+    e = metrics.observer_error(ptp["FF + TVFB"], timing)
     print(f"\nobserver: {100 * e['move_rel']:.3f} % of RMS link velocity during the moves, "
           f"{e['dwell_rms']:.2e} rad/s RMS in the dwells")
     assert e["move_rel"] <= 0.01
@@ -116,7 +120,7 @@ def test_observer_tracks_link_velocity(ptp, timing) -> None:
 def test_tvfb_reduces_residual_vibration(ptp) -> None:
     on, off = ptp["FF + TVFB"].metrics, ptp["FF only"].metrics
     print(f"\nresidual RMS: {on['rms_um_1']:.1f} um with TVFB, {off['rms_um_1']:.1f} um without "
-          f"({ex.db(on['rms_um_1'], off['rms_um_1']):+.1f} dB)")
+          f"({metrics.db(on['rms_um_1'], off['rms_um_1']):+.1f} dB)")
     assert on["rms_um_1"] < off["rms_um_1"] and on["rms_um_2"] < off["rms_um_2"]
 
 
@@ -127,7 +131,7 @@ def test_tvfb_halves_settling_without_friction() -> None:
         p[ex.TG] = {"T_dwell": 2.0}
         timing = ex.ptp_timing(p)
         run = ex.run_closed_loop(timing.t_start + timing.T_move + timing.T_dwell, p, label)
-        runs[label] = ex.residual_vibration(run, timing)["settle_s_1"]
+        runs[label] = metrics.residual_vibration(run, timing)["settle_s_1"]
     print(f"\nsettling to +-10 um without friction: {runs['on']:.3f} s with TVFB, "
           f"{runs['off']:.3f} s without")
     assert runs["on"] <= 0.5 * runs["off"]
@@ -145,12 +149,12 @@ def test_feedforward_cuts_cp_tracking_error() -> None:
     """CP: the feedforward removes the servo lag (distance to the reference point, ≥ 5×); the
     distance to the path is set by the gravity sag and the gear deflection under acceleration,
     which a rigid-joint feedforward cannot remove (see the experiments' summary)."""
-    q0 = ex.initial_posture({"mode": 2})
+    q0 = postures.initial_posture({"mode": 2})
     m = {}
     for label, ff in (("ff", True), ("no", False)):
         p = ex.switches(tvfb=True, ff=ff, q_start=q0)
         p[ex.TG] = {"mode": 2}
-        m[label] = ex.cp_metrics(ex.run_closed_loop(2.4, p, label))
+        m[label] = metrics.cp_metrics(ex.run_closed_loop(2.4, p, label))
     print(f"\nCP: point error max {m['ff']['point_max_mm']:.2f} mm with FF, {m['no']['point_max_mm']:.2f} "
           f"without; path distance {m['ff']['max_mm']:.2f} / {m['no']['max_mm']:.2f} mm")
     assert m["no"]["point_max_mm"] >= 5 * m["ff"]["point_max_mm"]
@@ -184,7 +188,7 @@ def test_linearisation_predicts_the_fmus_response() -> None:
     """Two independent routes agree: the linearised sampled loop (closed_loop.py, the package's
     model) and the three FMUs under the master, on a small motor-reference ramp of joint 2
     (feedforward off so the servo alone sees it, Coulomb friction off so the loop is smooth)."""
-    from ejcosim.closed_loop import XP, closed_loop_matrices
+    from ejcosim.model.closed_loop import XP, closed_loop_matrices
 
     plant = read_ssv(ROOT / "ssp" / "parameters" / "TV800_nominal.ssv")
     q = np.radians([0.0, 90.0, 0.0, 0.0, 0.0, 0.0])
