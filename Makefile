@@ -8,6 +8,7 @@
 #                   ssp/fmi3/*.ssp bind the FMI 3.0 FMUs
 #   make generate   regenerate the robot model C code and the nominal parameter header (no fit)
 #   make lint       ruff                      make clean   remove build products
+#   make dist       the sdist and the platform wheel (FMUs, SSP sources, parameter sets inside) in dist/
 #   make fuzz       the long fuzz campaign under the complete sanitizers and libFuzzer (needs clang)
 #   make fuzz3      the same campaign on the FMI 3.0 entry points
 
@@ -15,7 +16,9 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+# .venv's install stamp, a prerequisite of the builds; none when another Python is given
+# (`make fmus PY=python3`: the wheel's build in setup.py, whose build environment has fmpy)
+STAMP := $(if $(filter $(VENV)/bin/python,$(PY)),$(VENV)/.installed)
 export PYTHONPATH := $(CURDIR)/python
 
 # every folder of fmu_src/ with a variable table is an FMU (override: make fmus MODELS="...")
@@ -27,8 +30,10 @@ WARN := -Wall -Wextra -Wpedantic -Werror
 CFLAGS_CODE := -std=c99 -O3 -fno-math-errno
 CFLAGS_FMU := $(CFLAGS_CODE) $(WARN) -fPIC -fvisibility=hidden
 # Windows 64-bit binaries (binaries/win64/<id>.dll in the same .fmu), cross-compiled with mingw-w64
-# (Debian: gcc-mingw-w64-x86-64) when it is installed. __USE_MINGW_ANSI_STDIO: C99 printf (%zu);
-# -Wno-format: GCC checks format(printf) attributes against msvcrt's printf on this target.
+# (Debian: gcc-mingw-w64-x86-64) when it is installed; linked without a time stamp in the PE
+# header (--no-insert-timestamp), so that a rebuild (the wheel's, from the sdist) gives the same
+# bytes. __USE_MINGW_ANSI_STDIO: C99 printf (%zu); -Wno-format: GCC checks format(printf)
+# attributes against msvcrt's printf on this target.
 WIN64_CC ?= x86_64-w64-mingw32-gcc
 WIN64_FOUND := $(shell command -v $(WIN64_CC) 2>/dev/null)
 CFLAGS_WIN64_CODE := $(CFLAGS_CODE) -D__USE_MINGW_ANSI_STDIO=1
@@ -43,11 +48,11 @@ ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamic
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h fmu_src/tv800_fmu/*.h)
 INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model -Ifmu_src/tv800_fmu
 
-.PHONY: all setup fmus ssp test test-fast bench generate lint clean main fuzz fuzz3
+.PHONY: all setup fmus ssp dist test test-fast bench generate lint clean main fuzz fuzz3
 all: main
 
-setup: $(STAMP)
-$(STAMP): requirements.txt pyproject.toml
+setup: $(VENV)/.installed
+$(VENV)/.installed: requirements.txt pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -r requirements.txt
@@ -78,15 +83,15 @@ build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu
 
 build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml
 	@mkdir -p $$(@D)
-	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -static-libgcc -s -o $$@ \
+	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
 	  $$($(1)_ALLSRC) -lm
 
 fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so $(if $(WIN64_FOUND),build/$(1)/fmu/binaries/win64/$(1).dll)
 	rm -rf build/$(1)/fmu/sources && mkdir -p build/$(1)/fmu/sources fmus
 	cp $$($(1)_ALLSRC) $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) build/$(1)/guid.h build/$(1)/fmu/sources/
 	$(if $(WIN64_FOUND),,rm -rf build/$(1)/fmu/binaries/win64; echo "note: $(WIN64_CC) not found, $(1).fmu has no binaries/win64 (apt-get install gcc-mingw-w64-x86-64)")
-	$(PY) -m ejcosim.ssp.fmu_sources note build/$(1)/fmu --cflags "$(CFLAGS_CODE)" --win64-cflags "$(CFLAGS_WIN64_CODE)"
-	$(PY) -m ejcosim.fmu_pack build/$(1)/fmu $$@
+	$(PY) -m ejcosim.system.fmu_sources note build/$(1)/fmu --cflags "$(CFLAGS_CODE)" --win64-cflags "$(CFLAGS_WIN64_CODE)"
+	$(PY) -m ejcosim.formats.fmu_pack build/$(1)/fmu $$@
 endef
 $(foreach m,$(MODELS),$(eval $(call MODEL_RULES,$(m))))
 
@@ -109,7 +114,7 @@ $$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so: $$(B3_$(1))/fmu/modelDescription.
 
 $$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll: $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c
 	@mkdir -p $$(@D)
-	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -static-libgcc -s -o $$@ \
+	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
 	  $$($(1)_ALLSRC3) -lm
 
 fmus/fmi3/$(1).fmu: $$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so $(if $(WIN64_FOUND),$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll)
@@ -117,8 +122,8 @@ fmus/fmi3/$(1).fmu: $$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so $(if $(WIN64_F
 	cp $$($(1)_ALLSRC3) $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) $$(B3_$(1))/guid.h $$(B3_$(1))/buildDescription.xml \
 	  $$(B3_$(1))/fmu/sources/
 	$(if $(WIN64_FOUND),,rm -rf $$(B3_$(1))/fmu/binaries/x86_64-windows)
-	$(PY) -m ejcosim.ssp.fmu_sources note $$(B3_$(1))/fmu --cflags "$(CFLAGS_CODE)" --win64-cflags "$(CFLAGS_WIN64_CODE)"
-	$(PY) -m ejcosim.fmu_pack $$(B3_$(1))/fmu $$@
+	$(PY) -m ejcosim.system.fmu_sources note $$(B3_$(1))/fmu --cflags "$(CFLAGS_CODE)" --win64-cflags "$(CFLAGS_WIN64_CODE)"
+	$(PY) -m ejcosim.formats.fmu_pack $$(B3_$(1))/fmu $$@
 endef
 $(foreach m,$(MODELS),$(eval $(call MODEL3_RULES,$(m))))
 
@@ -139,7 +144,7 @@ endef
 # Fuzzing (the hostile-input campaign): tests/c/fuzz_fmu.c (seeded call sequences and state mutations) under gcc,
 # and tests/c/fuzz_deserialize.c under clang libFuzzer, each linked with one FMU's sources and
 # built with the complete sanitizer set; then the Python readers (tests/fuzz_readers.py). The
-# test suite runs bounded campaigns (tests/test_fuzz.py, tests/test_fuzz_readers.py); `make fuzz`
+# test suite runs bounded campaigns (tests/test_fmu_fuzz.py, tests/test_formats_fuzz_readers.py); `make fuzz`
 # the long ones.
 FUZZ_SEED ?= 2011
 FUZZ_SEQUENCES ?= 100000
@@ -174,15 +179,17 @@ $(foreach m,$(MODELS),$(eval $(call FUZZ3_RULES,$(m))))
 fuzz3: $(MODELS:%=build/fuzz/fuzz3_%) $(MODELS:%=build/fuzz/libfuzz3_%)
 	@set -e; for m in $(MODELS); do build/fuzz/fuzz3_$$m $(FUZZ_SEED) $(FUZZ_SEQUENCES) $(FUZZ_MUTATIONS) 2; done
 	@set -e; for m in $(MODELS); do mkdir -p build/fuzz/corpus3_$$m; \
-	  build/fuzz/libfuzz3_$$m -seed=$(FUZZ_SEED) -max_total_time=$(FUZZ_SECONDS) -timeout=2 -len_control=0 \
+	  build/fuzz/libfuzz3_$$m -seed=$(FUZZ_SEED) -max_total_time=$(FUZZ_SECONDS) -timeout=2 -len_control=0 -artifact_prefix=build/fuzz/ \
 	    -max_len=512 -print_final_stats=1 build/fuzz/corpus3_$$m 2>&1 | grep -E "^(Done|stat::number_of_executed_units|==)"; done
 
 fuzz: $(MODELS:%=build/fuzz/fuzz_%) $(MODELS:%=build/fuzz/libfuzz_%)
 	@set -e; for m in $(MODELS); do build/fuzz/fuzz_$$m $(FUZZ_SEED) $(FUZZ_SEQUENCES) $(FUZZ_MUTATIONS) 2; done
 	@set -e; for m in $(MODELS); do mkdir -p build/fuzz/corpus_$$m; \
-	  build/fuzz/libfuzz_$$m -seed=$(FUZZ_SEED) -max_total_time=$(FUZZ_SECONDS) -timeout=2 -len_control=0 \
+	  build/fuzz/libfuzz_$$m -seed=$(FUZZ_SEED) -max_total_time=$(FUZZ_SECONDS) -timeout=2 -len_control=0 -artifact_prefix=build/fuzz/ \
 	    -max_len=512 -print_final_stats=1 build/fuzz/corpus_$$m 2>&1 | grep -E "^(Done|stat::number_of_executed_units|==)"; done
 	$(PY) tests/fuzz_readers.py --inputs $(FUZZ_READER_INPUTS) --seed $(FUZZ_SEED) build/fuzz/readers
+	# the suite's campaigns at their full size (the suite runs them smaller)
+	EJCOSIM_FULL_CAMPAIGNS=1 $(PYTEST) tests/test_fmu_fuzz.py tests/test_formats_fuzz_readers.py
 
 main: fmus
 	$(PY) -m ejcosim plant-report --out out
@@ -194,29 +201,41 @@ main: fmus
 	  --design out/stability/TV800_robust_TVFB.ssv --compare --out out/stability --summary out/summary.md \
 	  || [ $$? -eq 3 ]
 
+# The suite in pytest-xdist worker processes, one per core (TEST_WORKERS=0: in this process): the
+# tests of a module that share a module-scoped fixture in one worker, the longest first, in the
+# order tests/conftest.py gives them (pytest_collection_modifyitems).
+TEST_WORKERS ?= auto
+PYTEST := $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
+
 test: fmus lint
-	$(PY) -m pytest -q tests
+	$(PYTEST) tests
 
 test-fast: fmus lint
-	$(PY) -m pytest -q -m "not slow" tests
+	$(PYTEST) -m "not slow" tests
 
 bench: fmus ssp
-	$(PY) -m ejcosim.bench
-	$(PY) -m ejcosim.ssp.bench
+	$(PY) -m ejcosim.bench.main
+	$(PY) -m ejcosim.bench.engines
 	$(PY) -m ejcosim.sweep.bench --repeat 3
 
+# the sdist and the platform wheel in dist/ (PEP 517, setuptools: setup.py runs `make fmus` with the
+# build environment's Python and puts the FMUs, the SSP sources and the paper's tables in the wheel)
+dist: $(STAMP)
+	rm -rf dist && $(PY) -m build --outdir dist .
+
 # one .ssp per experiment from ssp/*.ssd and ssp/parameters/*.ssv, schema- and FMU-checked
-# (regenerate the sources from the FMUs with: python -m ejcosim.ssp.build generate)
+# (regenerate the sources from the FMUs with: python -m ejcosim.system.archives generate)
 ssp: fmus
-	$(PY) -m ejcosim.ssp.build pack --out ssp
-	mkdir -p ssp/fmi3 && $(PY) -m ejcosim.ssp.build pack --fmu-dir fmus/fmi3 --out ssp/fmi3
+	$(PY) -m ejcosim.system.archives pack --out ssp
+	mkdir -p ssp/fmi3 && $(PY) -m ejcosim.system.archives pack --fmu-dir fmus/fmi3 --out ssp/fmi3
 
 generate: $(STAMP)
 	$(PY) -m ejcosim.model.codegen
 	$(PY) -m ejcosim.model.nominal_header
+	$(PY) -m ejcosim.constants
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check python tests
 
 clean:
-	rm -rf build fmus out ssp/*.ssp ssp/fmi3
+	rm -rf build fmus out ssp/*.ssp ssp/fmi3 dist
