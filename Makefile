@@ -47,8 +47,23 @@ ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamic
   fmu_src/tv800_fmu/model_checks.c fmu_src/tv800_fmu/model_parameters.c
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h fmu_src/tv800_fmu/*.h)
 INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model -Ifmu_src/tv800_fmu
+# The sources no FMU changes (the framework's fmu_common.c and the robot model) are compiled once
+# per target, build/obj/{host,linux64,win64}/, and linked into every FMU (FMI 2.0 and 3.0) in the
+# order of its sources: the binaries are byte for byte those of one cc call on all the sources.
+SHARED_SRC := fmu_src/common/fmu_common.c $(ROBOT_SRC)
+# $(call objs,TARGET,SOURCES): SOURCES with the shared ones replaced by TARGET's objects
+objs = $(foreach s,$(2),$(if $(filter $(s),$(SHARED_SRC)),build/obj/$(1)/$(s:fmu_src/%.c=%.o),$(s)))
+build/obj/host/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	@mkdir -p $(@D)
+	$(CC) -std=c99 -O1 $(WARN) $(INCLUDES) -c -o $@ $<
+build/obj/linux64/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS_FMU) $(INCLUDES) -c -o $@ $<
+build/obj/win64/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	@mkdir -p $(@D)
+	$(WIN64_CC) $(CFLAGS_WIN64) $(INCLUDES) -c -o $@ $<
 
-.PHONY: all setup fmus ssp dist test test-fast bench generate lint clean main fuzz fuzz3
+.PHONY: all setup fmus ssp dist test test-fast bench generate lint clean main fuzz fuzz3 fuzz-objects-gcc fuzz-objects-clang
 all: main
 
 setup: $(VENV)/.installed
@@ -68,23 +83,23 @@ $(1)_HDR := $$(wildcard fmu_src/$(1)/*.h)
 $(1)_ALLSRC := $$(COMMON_SRC) $$(ROBOT_SRC) $$($(1)_SRC)
 $(1)_DEPS := $$($(1)_ALLSRC) fmu_src/common/gen_model_description.c $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) $(STAMP)
 
-build/$(1)/gen_model_description: $$($(1)_DEPS)
+build/$(1)/gen_model_description: $$($(1)_DEPS) $$(call objs,host,$$(SHARED_SRC))
 	@mkdir -p $$(@D)
 	$$(CC) -std=c99 -O1 $$(WARN) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  fmu_src/common/gen_model_description.c $$(filter-out fmu_src/common/fmi2_cs.c,$$($(1)_ALLSRC)) -lm
+	  fmu_src/common/gen_model_description.c $$(call objs,host,$$(filter-out fmu_src/common/fmi2_cs.c,$$($(1)_ALLSRC))) -lm
 
 build/$(1)/fmu/modelDescription.xml: build/$(1)/gen_model_description
 	@mkdir -p build/$(1)/fmu/documentation build/$(1)/fmu/sources build/$(1)/fmu/binaries/linux64
 	$$< $$@ build/$(1)/guid.h build/$(1)/fmu/documentation/index.html $$(notdir $$($(1)_ALLSRC))
 
-build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu_src/common/exports.map
-	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -o $$@ $$($(1)_ALLSRC) \
+build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu_src/common/exports.map $$(call objs,linux64,$$(SHARED_SRC))
+	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -o $$@ $$(call objs,linux64,$$($(1)_ALLSRC)) \
 	  -Wl,--version-script=fmu_src/common/exports.map -lm
 
-build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml
+build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml $$(call objs,win64,$$(SHARED_SRC))
 	@mkdir -p $$(@D)
 	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
-	  $$($(1)_ALLSRC) -lm
+	  $$(call objs,win64,$$($(1)_ALLSRC)) -lm
 
 fmus/$(1).fmu: build/$(1)/fmu/binaries/linux64/$(1).so $(if $(WIN64_FOUND),build/$(1)/fmu/binaries/win64/$(1).dll)
 	rm -rf build/$(1)/fmu/sources && mkdir -p build/$(1)/fmu/sources fmus
@@ -108,14 +123,14 @@ $$(B3_$(1))/fmu/modelDescription.xml: build/$(1)/gen_model_description
 	$$< --fmi3 $$@ $$(B3_$(1))/guid.h $$(B3_$(1))/fmu/documentation/index.html \
 	  $$(B3_$(1))/buildDescription.xml "$(CFLAGS_CODE)" $$(notdir $$($(1)_ALLSRC3))
 
-$$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so: $$(B3_$(1))/fmu/modelDescription.xml fmu_src/common/exports3.map $$($(1)_DEPS) fmu_src/common/fmi3_cs.c
-	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -o $$@ $$($(1)_ALLSRC3) \
+$$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so: $$(B3_$(1))/fmu/modelDescription.xml fmu_src/common/exports3.map $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs,linux64,$$(SHARED_SRC))
+	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -o $$@ $$(call objs,linux64,$$($(1)_ALLSRC3)) \
 	  -Wl,--version-script=fmu_src/common/exports3.map -lm
 
-$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll: $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c
+$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll: $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs,win64,$$(SHARED_SRC))
 	@mkdir -p $$(@D)
 	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
-	  $$($(1)_ALLSRC3) -lm
+	  $$(call objs,win64,$$($(1)_ALLSRC3)) -lm
 
 fmus/fmi3/$(1).fmu: $$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so $(if $(WIN64_FOUND),$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll)
 	rm -rf $$(B3_$(1))/fmu/sources && mkdir -p $$(B3_$(1))/fmu/sources fmus/fmi3
@@ -129,16 +144,16 @@ $(foreach m,$(MODELS),$(eval $(call MODEL3_RULES,$(m))))
 
 # The fuzz harnesses on the FMI 3.0 entry points (tests/c/fuzz_fmi3.h adapts their FMI 2.0 calls).
 define FUZZ3_RULES
-build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c
+build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc)
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_fmu.c $$($(1)_ALLSRC3) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi3_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
 
-build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c
+build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang)
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_deserialize.c $$($(1)_ALLSRC3) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi3_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_clang) -lm
 endef
 
 # Fuzzing (the hostile-input campaign): tests/c/fuzz_fmu.c (seeded call sequences and state mutations) under gcc,
@@ -160,17 +175,39 @@ FUZZ_FLAGS := -std=c99 -g -O2 $(WARN) -fno-sanitize-recover=all -Itests/c
 # the integer it is converted to) and float-divide-by-zero; the FMUs do not rely on IEEE division
 # by zero, so both are errors here (docs/hostile_input.md).
 SANITIZERS := address,undefined,float-cast-overflow,float-divide-by-zero
+# The sources no FMU changes (the framework's fmu_common.c and the robot model, SHARED_SRC) are
+# compiled once per sanitizer compiler, build/fuzz/obj/{gcc,clang}/, and linked into every
+# harness; each harness compiles its FMU's own sources and entry points. `make fuzz-objects`
+# builds both sets (the test suite does, once, before it builds harnesses in parallel).
+FUZZ_OBJ_gcc := $(SHARED_SRC:fmu_src/%.c=build/fuzz/obj/gcc/%.o)
+FUZZ_OBJ_clang := $(SHARED_SRC:fmu_src/%.c=build/fuzz/obj/clang/%.o)
+build/fuzz/obj/gcc/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $(INCLUDES) -c -o $@ $<
+build/fuzz/obj/clang/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	@mkdir -p $(@D)
+	$(if $(CLANG),,$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
+	$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link,$(SANITIZERS) $(INCLUDES) -c -o $@ $<
+fuzz-objects-gcc: $(FUZZ_OBJ_gcc)
+fuzz-objects-clang: $(FUZZ_OBJ_clang)
+
 define FUZZ_RULES
-build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS)
+build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc)
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_fmu.c $$($(1)_ALLSRC) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
 
-build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS)
+build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_clang)
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_deserialize.c $$($(1)_ALLSRC) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_clang) -lm
+
+# the generic C driver (tests/c/fmu_driver.c: every FMI call in order, with its expectations)
+build/fuzz/driver_$(1): tests/c/fmu_driver.c build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc)
+	@mkdir -p $$(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
+	  tests/c/fmu_driver.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
 endef
 $(foreach m,$(MODELS),$(eval $(call FUZZ_RULES,$(m))))
 $(foreach m,$(MODELS),$(eval $(call FUZZ3_RULES,$(m))))

@@ -98,6 +98,23 @@ def lock(name: str) -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def make_harness(target: str) -> Path:
+    """Builds a sanitizer harness ``build/fuzz/<kind>_<model>`` with the Makefile's rule (one
+    definition of the flags) and returns its path. The objects that every harness shares (the
+    Makefile's SHARED_SRC) are built first, by one test process at a time; then one make per model
+    at a time, as the harnesses of a model share its build/<model>/ prerequisites."""
+    import subprocess
+
+    kind, model = target.split("_", 1)
+    compiler = "clang" if kind.startswith("libfuzz") else "gcc"
+    for name, goal in ((f"make-fuzz-objects-{compiler}", f"fuzz-objects-{compiler}"),
+                       (f"make-{model}", f"build/fuzz/{target}")):
+        with lock(name):
+            r = subprocess.run(["make", "-s", goal], cwd=ROOT, capture_output=True, text=True)
+        assert r.returncode == 0, f"make {goal}:\n{r.stdout[-2000:]}{r.stderr[-2000:]}"
+    return BUILD / "fuzz" / target
+
+
 def run_dir(factory: pytest.TempPathFactory) -> Path:
     """The temporary folder of this test run that every worker process shares: the parent of the
     worker's base folder under pytest-xdist, the base folder itself otherwise."""

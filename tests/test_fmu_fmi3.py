@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, FMUS, MODELS, ROOT, built_once, fmu_path, lock, require_tool
+from conftest import BUILD, FMUS, MODELS, ROOT, built_once, fmu_path, make_harness, require_tool
 from ejcosim.experiments import runs as ex
 from ejcosim.master.fmu import FMU, FMUError
 from ejcosim.system import postures
@@ -347,12 +347,9 @@ def test_fuzz_campaign_on_fmi3() -> None:
     returned with OK."""
     require_tool("gcc", "apt-get install gcc")
     model = "MotionController"
-    with lock(f"make-{model}"):  # as test_fuzz.py: one make per model at a time
-        r = subprocess.run(["make", "-s", f"build/fuzz/fuzz3_{model}"], cwd=ROOT, capture_output=True,
-                           text=True)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    exe = make_harness(f"fuzz3_{model}")
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
-    r = subprocess.run([str(BUILD / "fuzz" / f"fuzz3_{model}"), str(SEED3), str(SEQUENCES3), str(MUTATIONS3),
+    r = subprocess.run([str(exe), str(SEED3), str(SEQUENCES3), str(MUTATIONS3),
                         "2"], capture_output=True, text=True, env=env, timeout=900)
     print("\n" + r.stdout.strip())
     assert r.returncode == 0, r.stderr[-4000:]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, ROOT, fmu_path
+from conftest import BUILD, ROOT, fmu_path, make_harness
 from ejcosim.master.fmu import FMU, FMUError
 from fmpy.validation import validate_fmu
 
@@ -56,13 +56,20 @@ def test_only_fmi2_symbols_exported(model: str) -> None:
 
 @pytest.mark.slow
 def test_no_writable_global_data(model: str, tmp_path: Path) -> None:
-    """No global or static mutable state: no object file has a .data or .bss section of its own."""
+    """No global or static mutable state: no object file has a .data or .bss section of its own.
+    The sources every FMU shares are checked in the objects `make fmus` links (build/obj/linux64/),
+    the others compiled here with the FMUs' flags (the Makefile's CFLAGS_CODE)."""
+    flags = re.search(r"^CFLAGS_CODE := (.*)$", (ROOT / "Makefile").read_text(), re.M).group(1).split()  # type: ignore[union-attr]
     for src in _driver_sources(model):
-        obj = tmp_path / (src.stem + ".o")
-        subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-c", f"-I{FMI_HEADERS}",
-                        *FMU_SRC_INCLUDES,
-                        f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(obj),
-                        str(src)], check=True)
+        shared = BUILD / "obj" / "linux64" / src.relative_to(ROOT / "fmu_src").with_suffix(".o")
+        if src.parent.name != model and src.name not in ("fmi2_cs.c", "fmi3_cs.c", "gen_model_description.c"):
+            assert shared.is_file(), f"{shared} is missing: run `make fmus`"
+            obj = shared
+        else:
+            obj = tmp_path / (src.stem + ".o")
+            subprocess.run(["gcc", *flags, "-fPIC", "-c", f"-I{FMI_HEADERS}", *FMU_SRC_INCLUDES,
+                            f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(obj),
+                            str(src)], check=True)
         out = subprocess.run(["objdump", "-h", str(obj)], capture_output=True, text=True,
                              check=True).stdout
         for line in out.splitlines():
@@ -340,18 +347,12 @@ def test_sanitizer_set_is_complete() -> None:
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_sanitizers_clean(model: str, tmp_path: Path) -> None:
-    """The generic C driver, linked with the FMU's sources under the complete sanitizer set
-    (ASan, UBSan, float-cast-overflow, float-divide-by-zero), reports nothing."""
+def test_sanitizers_clean(model: str) -> None:
+    """The generic C driver (tests/c/fmu_driver.c), linked with the FMU's sources under the
+    complete sanitizer set (ASan, UBSan, float-cast-overflow, float-divide-by-zero; the Makefile's
+    build/fuzz/driver_<model>), reports nothing."""
     fmu_path(model)
-    srcs = [s for s in _driver_sources(model) if s.name != "gen_model_description.c"]
-    exe = tmp_path / "driver"
-    cmd = ["gcc", "-std=c99", "-g", "-O1", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-           f"-fsanitize={SANITIZERS}", "-fno-sanitize-recover=all", f"-I{FMI_HEADERS}",
-           *FMU_SRC_INCLUDES,
-           f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(exe),
-           str(ROOT / "tests" / "c" / "fmu_driver.c"), *map(str, srcs), "-lm"]
-    subprocess.run(cmd, check=True)
+    exe = make_harness(f"driver_{model}")
     env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0",
                UBSAN_OPTIONS="print_stacktrace=1")
     r = subprocess.run([str(exe), "800"], capture_output=True, text=True, env=env, timeout=300)

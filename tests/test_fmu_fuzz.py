@@ -12,7 +12,7 @@ import shutil
 import subprocess
 
 import pytest
-from conftest import BUILD, ROOT, campaign, fmu_path, lock, require_tool
+from conftest import BUILD, campaign, fmu_path, make_harness, require_tool
 
 #: The suite's campaign: call sequences and state mutations per FMU (10 000 each with
 #: EJCOSIM_FULL_CAMPAIGNS=1, as `make fuzz` runs it), the seed, CPU seconds per sequence.
@@ -21,15 +21,6 @@ SEQUENCES, MUTATIONS, SEED, HANG_S = campaign(2_000, 10_000), campaign(2_000, 10
 LIBFUZZER_RUNS = 3000
 
 SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error", "ERROR: LeakSanitizer", "HANG")
-
-
-def _make(target: str) -> None:
-    """Builds a fuzz binary with the Makefile's rule (one definition of the flags)."""
-    # one make per model at a time: another test process may be building this binary or another
-    # of the same model (they share its build/<model>/ prerequisites); other models build meanwhile
-    with lock("make-" + target.rsplit("_", 1)[1]):
-        r = subprocess.run(["make", "-s", target], cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
 
 
 def _fuzz_env() -> dict[str, str]:
@@ -46,8 +37,8 @@ def test_grid_extremes_refused_cleanly(model: str) -> None:
     range of representable values of type 'long long int'` in fmu_grid_step)."""
     require_tool("gcc", "apt-get install gcc")
     fmu_path(model)
-    _make(f"build/fuzz/fuzz_{model}")
-    r = subprocess.run([str(BUILD / "fuzz" / f"fuzz_{model}"), str(SEED), "0", "0", str(HANG_S)],
+    exe = make_harness(f"fuzz_{model}")
+    r = subprocess.run([str(exe), str(SEED), "0", "0", str(HANG_S)],
                        capture_output=True, text=True, env=_fuzz_env(), timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr[-4000:]
     assert not any(s in r.stderr for s in SANITIZER_REPORTS), r.stderr[-4000:]
@@ -63,8 +54,8 @@ def test_fuzz_campaign(model: str) -> None:
     per sequence), state-machine bypass, silent error or non-finite value returned with fmi2OK."""
     require_tool("gcc", "apt-get install gcc")
     fmu_path(model)
-    _make(f"build/fuzz/fuzz_{model}")
-    r = subprocess.run([str(BUILD / "fuzz" / f"fuzz_{model}"), str(SEED), str(SEQUENCES), str(MUTATIONS),
+    exe = make_harness(f"fuzz_{model}")
+    r = subprocess.run([str(exe), str(SEED), str(SEQUENCES), str(MUTATIONS),
                         str(HANG_S)], capture_output=True, text=True, env=_fuzz_env(), timeout=1800)
     print("\n" + r.stdout.strip())
     assert r.returncode == 0, r.stderr[-4000:]
@@ -85,8 +76,8 @@ def test_libfuzzer_deserialize(model: str) -> None:
     if not (shutil.which("clang-14") or shutil.which("clang")):
         require_tool("clang-14", "apt-get install clang-14 libclang-rt-14-dev")
     fmu_path(model)
-    _make(f"build/fuzz/libfuzz_{model}")
-    r = subprocess.run([str(BUILD / "fuzz" / f"libfuzz_{model}"), f"-seed={SEED}", f"-runs={LIBFUZZER_RUNS}",
+    exe = make_harness(f"libfuzz_{model}")
+    r = subprocess.run([str(exe), f"-seed={SEED}", f"-runs={LIBFUZZER_RUNS}",
                         "-timeout=2", "-len_control=0", "-max_len=512",
                         f"-artifact_prefix={BUILD / 'fuzz'}/"],  # a finding's input lands in build/
                        capture_output=True, text=True, timeout=900)
