@@ -46,3 +46,31 @@ def test_keeps_the_most_recently_used_libraries_of_a_prefix(tmp_path, monkeypatc
     kept = sorted(p.name for p in tmp_path.glob("t_*.so"))
     assert len(kept) == cbuild.KEEP and "t_k1.so" not in kept, kept
     assert {"t_k0.so", "t_new.so"} <= set(kept) and other.is_file()
+
+
+def _build_in_process(cache: str, calls: str, start: float) -> str:
+    """In a separate process: the library "t"/"shared", whose source (a second to generate)
+    records each generation in ``calls``."""
+    os.environ["EJCOSIM_CACHE_DIR"] = cache
+
+    def src() -> str:
+        with open(calls, "a") as f:
+            f.write(f"{os.getpid()}\n")
+        time.sleep(1.0)
+        return "int answer(void) { return 5; }\n"
+
+    time.sleep(max(0.0, start - time.time()))  # both processes ask at the same moment
+    return str(cbuild.cached_library("t", "shared", src))
+
+
+def test_processes_that_need_the_same_library_build_it_once(tmp_path) -> None:
+    """Two processes asking at once for a library not yet cached: one builds it, the other waits
+    for it (the lock file beside it) instead of compiling it a second time."""
+    import multiprocessing
+
+    calls = tmp_path / "calls"
+    start = time.time() + 1.0
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        libs = pool.starmap(_build_in_process, [(str(tmp_path), str(calls), start)] * 2)
+    assert libs[0] == libs[1] and ctypes.CDLL(libs[0]).answer() == 5
+    assert len(calls.read_text().split()) == 1, calls.read_text()
