@@ -90,12 +90,27 @@ def dist(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 def _clean_env(home: Path | None = None) -> dict[str, str]:
     """The environment without the checkout's Python path and ejcosim's variables; with ``home``,
-    HOME and the caches there (no compiled simulator from an earlier run)."""
+    HOME there (no configuration from this machine's user) and the user's cache folder of this
+    test run (:func:`_user_cache`)."""
     env = {k: v for k, v in os.environ.items()
            if not k.startswith("EJCOSIM_") and k not in ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONHOME")}
     if home is not None:
-        env.update(HOME=str(home), XDG_CACHE_HOME=str(home / "cache"), MPLBACKEND="Agg")
+        env.update(HOME=str(home), XDG_CACHE_HOME=str(_user_cache(home)), MPLBACKEND="Agg")
     return env
+
+
+def _user_cache(home: Path) -> Path:
+    """``$XDG_CACHE_HOME`` of the installed commands: the one of the processes of this suite when
+    they use the user cache (``<it>/ejcosim``, outside the checkout), so that the compiled simulators
+    (``ejcosim.master.cbuild``) are built once per machine, by whichever process needs one first,
+    as for a user who runs the checkout and the installed package; else a fresh folder in ``home``."""
+    from ejcosim import paths
+
+    if not os.environ.get("EJCOSIM_CACHE_DIR"):
+        shared = paths.cache_dir()
+        if shared.name == "ejcosim" and not _in_checkout(str(shared)):
+            return shared.parent
+    return home / "cache"
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +121,10 @@ def venv(dist: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> Pat
     v = home / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(v)], check=True)
     python = str(v / "bin" / "python")
-    r = subprocess.run([python, "-m", "pip", "install", "-q", "-c", str(ROOT / "requirements.txt"),
-                        f"{dist['wheel']}[libcosim]"], capture_output=True, text=True, env=_clean_env())
+    # --no-compile: each module's byte code is written when a command first imports it
+    r = subprocess.run([python, "-m", "pip", "install", "-q", "--no-compile", "-c",
+                        str(ROOT / "requirements.txt"), f"{dist['wheel']}[libcosim]"],
+                       capture_output=True, text=True, env=_clean_env())
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     site = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
                           capture_output=True, text=True, check=True).stdout.strip()
