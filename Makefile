@@ -47,22 +47,27 @@ ROBOT_SRC := fmu_src/robot_model/robot_model.c fmu_src/robot_model/tv800_dynamic
   fmu_src/tv800_fmu/model_checks.c fmu_src/tv800_fmu/model_parameters.c
 ROBOT_HDR := $(wildcard fmu_src/robot_model/*.h fmu_src/tv800_fmu/*.h)
 INCLUDES = -I$(FMI_HEADERS) -Ifmu_src/common -Ifmu_src/robot_model -Ifmu_src/tv800_fmu
-# The sources no FMU changes (the framework's fmu_common.c and the robot model) are compiled once
-# per target, build/obj/{host,linux64,win64}/, and linked into every FMU (FMI 2.0 and 3.0) in the
-# order of its sources: the binaries are byte for byte those of one cc call on all the sources.
+# Every source but the FMI entry points (fmi2_cs.c, fmi3_cs.c: the only ones that include the
+# FMU's guid.h) is compiled once per target into build/obj/{host,linux64,win64}/, and linked into
+# the FMU's FMI 2.0 and 3.0 binaries in the order of its sources; the framework's fmu_common.c and
+# the robot model (SHARED_SRC) into every FMU's. The binaries are byte for byte those of one cc
+# call on all the sources.
+ENTRY_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmi3_cs.c
 SHARED_SRC := fmu_src/common/fmu_common.c $(ROBOT_SRC)
-# $(call objs,TARGET,SOURCES): SOURCES with the shared ones replaced by TARGET's objects
-objs = $(foreach s,$(2),$(if $(filter $(s),$(SHARED_SRC)),build/obj/$(1)/$(s:fmu_src/%.c=%.o),$(s)))
-build/obj/host/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+ALL_HDR := $(wildcard fmu_src/*/*.h)
+# $(call objs,TARGET,SOURCES): SOURCES with all but the entry points replaced by TARGET's objects
+objs = $(foreach s,$(2),$(if $(filter $(s),$(ENTRY_SRC)),$(s),build/obj/$(1)/$(s:fmu_src/%.c=%.o)))
+# $(call objs_of,TARGET,SOURCES): only those objects (a binary's prerequisites)
+objs_of = $(filter %.o,$(call objs,$(1),$(2)))
+build/obj/host/%.o: fmu_src/%.c $(ALL_HDR) $(STAMP)
 	@mkdir -p $(@D)
-	$(CC) -std=c99 -O1 $(WARN) $(INCLUDES) -c -o $@ $<
-build/obj/linux64/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	$(CC) -std=c99 -O1 $(WARN) $(INCLUDES) -Ifmu_src/$(*D) -c -o $@ $<
+build/obj/linux64/%.o: fmu_src/%.c $(ALL_HDR) $(STAMP)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS_FMU) $(INCLUDES) -c -o $@ $<
-build/obj/win64/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	$(CC) $(CFLAGS_FMU) $(INCLUDES) -Ifmu_src/$(*D) -c -o $@ $<
+build/obj/win64/%.o: fmu_src/%.c $(ALL_HDR) $(STAMP)
 	@mkdir -p $(@D)
-	$(WIN64_CC) $(CFLAGS_WIN64) $(INCLUDES) -c -o $@ $<
-
+	$(WIN64_CC) $(CFLAGS_WIN64) $(INCLUDES) -Ifmu_src/$(*D) -c -o $@ $<
 .PHONY: all setup fmus ssp dist test test-fast bench generate lint clean main fuzz fuzz3 fuzz-objects-gcc fuzz-objects-clang
 all: main
 
@@ -83,7 +88,7 @@ $(1)_HDR := $$(wildcard fmu_src/$(1)/*.h)
 $(1)_ALLSRC := $$(COMMON_SRC) $$(ROBOT_SRC) $$($(1)_SRC)
 $(1)_DEPS := $$($(1)_ALLSRC) fmu_src/common/gen_model_description.c $$(COMMON_HDR) $$(ROBOT_HDR) $$($(1)_HDR) $(STAMP)
 
-build/$(1)/gen_model_description: $$($(1)_DEPS) $$(call objs,host,$$(SHARED_SRC))
+build/$(1)/gen_model_description: $$($(1)_DEPS) $$(call objs_of,host,$$($(1)_ALLSRC))
 	@mkdir -p $$(@D)
 	$$(CC) -std=c99 -O1 $$(WARN) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
 	  fmu_src/common/gen_model_description.c $$(call objs,host,$$(filter-out fmu_src/common/fmi2_cs.c,$$($(1)_ALLSRC))) -lm
@@ -92,11 +97,11 @@ build/$(1)/fmu/modelDescription.xml: build/$(1)/gen_model_description
 	@mkdir -p build/$(1)/fmu/documentation build/$(1)/fmu/sources build/$(1)/fmu/binaries/linux64
 	$$< $$@ build/$(1)/guid.h build/$(1)/fmu/documentation/index.html $$(notdir $$($(1)_ALLSRC))
 
-build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu_src/common/exports.map $$(call objs,linux64,$$(SHARED_SRC))
+build/$(1)/fmu/binaries/linux64/$(1).so: build/$(1)/fmu/modelDescription.xml fmu_src/common/exports.map $$(call objs_of,linux64,$$($(1)_ALLSRC))
 	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -o $$@ $$(call objs,linux64,$$($(1)_ALLSRC)) \
 	  -Wl,--version-script=fmu_src/common/exports.map -lm
 
-build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml $$(call objs,win64,$$(SHARED_SRC))
+build/$(1)/fmu/binaries/win64/$(1).dll: build/$(1)/fmu/modelDescription.xml $$(call objs_of,win64,$$($(1)_ALLSRC))
 	@mkdir -p $$(@D)
 	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
 	  $$(call objs,win64,$$($(1)_ALLSRC)) -lm
@@ -123,11 +128,11 @@ $$(B3_$(1))/fmu/modelDescription.xml: build/$(1)/gen_model_description
 	$$< --fmi3 $$@ $$(B3_$(1))/guid.h $$(B3_$(1))/fmu/documentation/index.html \
 	  $$(B3_$(1))/buildDescription.xml "$(CFLAGS_CODE)" $$(notdir $$($(1)_ALLSRC3))
 
-$$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so: $$(B3_$(1))/fmu/modelDescription.xml fmu_src/common/exports3.map $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs,linux64,$$(SHARED_SRC))
+$$(B3_$(1))/fmu/binaries/x86_64-linux/$(1).so: $$(B3_$(1))/fmu/modelDescription.xml fmu_src/common/exports3.map $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs_of,linux64,$$($(1)_ALLSRC3))
 	$$(CC) $$(CFLAGS_FMU) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -o $$@ $$(call objs,linux64,$$($(1)_ALLSRC3)) \
 	  -Wl,--version-script=fmu_src/common/exports3.map -lm
 
-$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll: $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs,win64,$$(SHARED_SRC))
+$$(B3_$(1))/fmu/binaries/x86_64-windows/$(1).dll: $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(call objs_of,win64,$$($(1)_ALLSRC3))
 	@mkdir -p $$(@D)
 	$(WIN64_CC) $(CFLAGS_WIN64) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -shared -static-libgcc -s -Wl,--no-insert-timestamp -o $$@ \
 	  $$(call objs,win64,$$($(1)_ALLSRC3)) -lm
@@ -144,16 +149,16 @@ $(foreach m,$(MODELS),$(eval $(call MODEL3_RULES,$(m))))
 
 # The fuzz harnesses on the FMI 3.0 entry points (tests/c/fuzz_fmi3.h adapts their FMI 2.0 calls).
 define FUZZ3_RULES
-build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc)
+build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_fmu.c fmu_src/common/fmi3_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
 
-build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang)
+build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC))
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_deserialize.c fmu_src/common/fmi3_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_clang) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC)) -lm
 endef
 
 # Fuzzing (the hostile-input campaign): tests/c/fuzz_fmu.c (seeded call sequences and state mutations) under gcc,
@@ -175,39 +180,39 @@ FUZZ_FLAGS := -std=c99 -g -O2 $(WARN) -fno-sanitize-recover=all -Itests/c
 # the integer it is converted to) and float-divide-by-zero; the FMUs do not rely on IEEE division
 # by zero, so both are errors here (docs/hostile_input.md).
 SANITIZERS := address,undefined,float-cast-overflow,float-divide-by-zero
-# The sources no FMU changes (the framework's fmu_common.c and the robot model, SHARED_SRC) are
-# compiled once per sanitizer compiler, build/fuzz/obj/{gcc,clang}/, and linked into every
-# harness; each harness compiles its FMU's own sources and entry points. `make fuzz-objects`
-# builds both sets (the test suite does, once, before it builds harnesses in parallel).
-FUZZ_OBJ_gcc := $(SHARED_SRC:fmu_src/%.c=build/fuzz/obj/gcc/%.o)
-FUZZ_OBJ_clang := $(SHARED_SRC:fmu_src/%.c=build/fuzz/obj/clang/%.o)
-build/fuzz/obj/gcc/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+# As for the FMUs, every source but the entry points is compiled once per sanitizer compiler,
+# build/fuzz/obj/{gcc,clang}/; the harnesses link them. `make fuzz-objects-gcc|clang` builds the
+# objects every harness shares (the test suite does, once, before it builds harnesses in parallel).
+fobjs = $(2:fmu_src/%.c=build/fuzz/obj/$(1)/%.o)
+FUZZ_OBJ_gcc := $(call fobjs,gcc,$(SHARED_SRC))
+FUZZ_OBJ_clang := $(call fobjs,clang,$(SHARED_SRC))
+build/fuzz/obj/gcc/%.o: fmu_src/%.c $(ALL_HDR) $(STAMP)
 	@mkdir -p $(@D)
-	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $(INCLUDES) -c -o $@ $<
-build/fuzz/obj/clang/%.o: fmu_src/%.c $(COMMON_HDR) $(ROBOT_HDR) $(STAMP)
+	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $(INCLUDES) -Ifmu_src/$(*D) -c -o $@ $<
+build/fuzz/obj/clang/%.o: fmu_src/%.c $(ALL_HDR) $(STAMP)
 	@mkdir -p $(@D)
 	$(if $(CLANG),,$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
-	$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link,$(SANITIZERS) $(INCLUDES) -c -o $@ $<
+	$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link,$(SANITIZERS) $(INCLUDES) -Ifmu_src/$(*D) -c -o $@ $<
 fuzz-objects-gcc: $(FUZZ_OBJ_gcc)
 fuzz-objects-clang: $(FUZZ_OBJ_clang)
 
 define FUZZ_RULES
-build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc)
+build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_fmu.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
 
-build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_clang)
+build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC))
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_deserialize.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_clang) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC)) -lm
 
 # the generic C driver (tests/c/fmu_driver.c: every FMI call in order, with its expectations)
-build/fuzz/driver_$(1): tests/c/fmu_driver.c build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc)
+build/fuzz/driver_$(1): tests/c/fmu_driver.c build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fmu_driver.c fmu_src/common/fmi2_cs.c $$($(1)_SRC) $$(FUZZ_OBJ_gcc) -lm
+	  tests/c/fmu_driver.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
 endef
 $(foreach m,$(MODELS),$(eval $(call FUZZ_RULES,$(m))))
 $(foreach m,$(MODELS),$(eval $(call FUZZ3_RULES,$(m))))
