@@ -13,6 +13,7 @@ checkout, whose ``fmus/`` ``make fmus`` builds.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -34,7 +35,9 @@ class BuildWithFMUs(build_py):
         super().run()
         if getattr(self, "editable_mode", False):
             return
-        subprocess.run(["make", "-C", str(ROOT), "fmus", f"PY={sys.executable}"], check=True)
+        # one compiler per processor: the build's rules are independent (byte for byte as with -j1)
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        subprocess.run(["make", "-C", str(ROOT), f"-j{cpus}", "fmus", f"PY={sys.executable}"], check=True)
         data = Path(self.build_lib) / "ejcosim" / "data"
         shutil.rmtree(data, ignore_errors=True)
         for key, (folder, patterns) in PACKAGED.items():
