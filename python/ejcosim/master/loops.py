@@ -80,6 +80,30 @@ def python_loop(run: LoopRun) -> None:
     t_list = run.times.tolist()
     h_list = None if run.constant_step else run.steps.tolist()
     c_h, c_t, one = ctypes.c_double(run.steps[0]), ctypes.c_double(t_list[0]), 1  # one: fmi2True / fmi3True
+
+    def fetch(entry: tuple, r: int, t: float) -> None:
+        """A component's gets of this step into its input row r: one per source group."""
+        _, _, _, _, _, _, p_in, base, rb, groups, _, _ = entry
+        if rb:  # history buffer: this step's row
+            p_in.value = base + r * rb
+        for sget, shandle, svr, sn, ptr, off, src, g_tail in groups:
+            if ptr is not p_in and rb:
+                ptr.value = base + r * rb + off
+            if sget(shandle, svr, sn, ptr, *g_tail) > 1:
+                raise call_error(src, src.fmu.calls[0], t)
+
+    def put_and_step(entry: tuple, r: int, t: float) -> None:
+        """A component's unit conversions of row r, its set and its doStep(t_k, h_k)."""
+        c, handle, step, setr, in_vr, n_in, p_in, _, rb, _, s_tail, conv = entry
+        if conv is not None:
+            row = conv[0][r if rb else 0]
+            for j, x in conv[1]:
+                row[j] = x.apply(float(row[j]))
+        if n_in is not None and setr(handle, in_vr, n_in, p_in, *s_tail) > 1:
+            raise call_error(c, c.fmu.calls[1], t)
+        if step(handle, c_t, c_h, one, *c.step_tail) > 1:
+            raise call_error(c, c.fmu.calls[2], t)
+
     ev = 0
     next_event = events[0].step if events else -1
     for k0 in range(0, run.n_steps, run.chunk):
@@ -97,40 +121,14 @@ def python_loop(run: LoopRun) -> None:
                 ev += 1
                 next_event = events[ev].step if ev < len(events) else -1
             if jacobi:  # every output at t_k before any input is set
-                for _, _, _, _, _, _, p_in, base, rb, groups, _, _ in plan:
-                    if rb:  # history buffer: this step's row
-                        p_in.value = base + r * rb
-                    for sget, shandle, svr, sn, ptr, off, src, g_tail in groups:
-                        if ptr is not p_in and rb:
-                            ptr.value = base + r * rb + off
-                        if sget(shandle, svr, sn, ptr, *g_tail) > 1:
-                            raise call_error(src, src.fmu.calls[0], t)
-                for c, handle, step, setr, in_vr, n_in, p_in, _, rb, _, s_tail, conv in plan:
-                    if conv is not None:
-                        row = conv[0][r if rb else 0]
-                        for j, x in conv[1]:
-                            row[j] = x.apply(float(row[j]))
-                    if n_in is not None and setr(handle, in_vr, n_in, p_in, *s_tail) > 1:
-                        raise call_error(c, c.fmu.calls[1], t)
-                    if step(handle, c_t, c_h, one, *c.step_tail) > 1:
-                        raise call_error(c, c.fmu.calls[2], t)
+                for entry in plan:
+                    fetch(entry, r, t)
+                for entry in plan:
+                    put_and_step(entry, r, t)
             else:  # Gauss-Seidel: each takes the latest outputs just before its own step
-                for c, handle, step, setr, in_vr, n_in, p_in, base, rb, groups, s_tail, conv in plan:
-                    if rb:
-                        p_in.value = base + r * rb
-                    for sget, shandle, svr, sn, ptr, off, src, g_tail in groups:
-                        if ptr is not p_in and rb:
-                            ptr.value = base + r * rb + off
-                        if sget(shandle, svr, sn, ptr, *g_tail) > 1:
-                            raise call_error(src, src.fmu.calls[0], t)
-                    if conv is not None:
-                        row = conv[0][r if rb else 0]
-                        for j, x in conv[1]:
-                            row[j] = x.apply(float(row[j]))
-                    if n_in is not None and setr(handle, in_vr, n_in, p_in, *s_tail) > 1:
-                        raise call_error(c, c.fmu.calls[1], t)
-                    if step(handle, c_t, c_h, one, *c.step_tail) > 1:
-                        raise call_error(c, c.fmu.calls[2], t)
+                for entry in plan:
+                    fetch(entry, r, t)
+                    put_and_step(entry, r, t)
             for c, get, handle, vr, n, ptr, base, rb, r_tail, _ in recorders:
                 ptr.value = base + r * rb
                 if get(handle, vr, n, ptr, *r_tail) > 1:
