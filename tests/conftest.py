@@ -6,6 +6,7 @@ import contextlib
 import fcntl
 import os
 import shutil
+import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -103,8 +104,6 @@ def make_harness(target: str) -> Path:
     definition of the flags) and returns its path. The objects that every harness shares (the
     Makefile's SHARED_SRC) are built first, by one test process at a time; then one make per model
     at a time, as the harnesses of a model share its build/<model>/ prerequisites."""
-    import subprocess
-
     kind, model = target.split("_", 1)
     compiler = "clang" if kind.startswith("libfuzz") else "gcc"
     for name, goal in ((f"make-fuzz-objects-{compiler}", f"fuzz-objects-{compiler}"),
@@ -113,6 +112,20 @@ def make_harness(target: str) -> Path:
             r = subprocess.run(["make", "-s", goal], cwd=ROOT, capture_output=True, text=True)
         assert r.returncode == 0, f"make {goal}:\n{r.stdout[-2000:]}{r.stderr[-2000:]}"
     return BUILD / "fuzz" / target
+
+
+#: What a sanitizer, or a harness's hang watch, prints on a finding.
+SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error", "ERROR: LeakSanitizer", "HANG")
+
+
+def run_harness(exe: Path, *args: str, timeout: float) -> subprocess.CompletedProcess[str]:
+    """Runs a sanitizer harness of :func:`make_harness` with leak detection and stack traces on;
+    asserts that it exits 0 and that no sanitizer reported anything."""
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
+    r = subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, timeout=timeout)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-4000:]
+    assert not any(s in r.stderr for s in SANITIZER_REPORTS), r.stderr[-4000:]
+    return r
 
 
 def run_dir(factory: pytest.TempPathFactory) -> Path:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, FMUS, MODELS, ROOT, built_once, fmu_path, make_harness, require_tool
+from conftest import BUILD, FMUS, MODELS, ROOT, built_once, fmu_path, make_harness, require_tool, run_harness
 from ejcosim.experiments import runs as ex
 from ejcosim.master.fmu import FMU, FMUError
 from ejcosim.system import postures
@@ -348,13 +348,8 @@ def test_fuzz_campaign_on_fmi3() -> None:
     require_tool("gcc", "apt-get install gcc")
     model = "MotionController"
     exe = make_harness(f"fuzz3_{model}")
-    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1")
-    r = subprocess.run([str(exe), str(SEED3), str(SEQUENCES3), str(MUTATIONS3),
-                        "2"], capture_output=True, text=True, env=env, timeout=900)
+    r = run_harness(exe, str(SEED3), str(SEQUENCES3), str(MUTATIONS3), "2", timeout=900)
     print("\n" + r.stdout.strip())
-    assert r.returncode == 0, r.stderr[-4000:]
-    reports = ("ERROR: AddressSanitizer", "runtime error", "HANG")
-    assert not any(s in r.stderr for s in reports), r.stderr[-4000:]
     m = re.search(r"sequences=(\d+) mutations=(\d+) calls=(\d+) .* restored=(\d+) refused=(\d+) "
                   r"violations=(\d+)", r.stdout)
     assert m, r.stdout

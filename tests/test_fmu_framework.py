@@ -3,7 +3,6 @@ sequence, instances and threads, FMU state, exports, sanitizers (SPEC section 8)
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -14,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, ROOT, fmu_path, make_harness
+from conftest import BUILD, ROOT, fmu_path, make_harness, run_harness
 from ejcosim.master.fmu import FMU, FMUError
 from fmpy.validation import validate_fmu
 
@@ -353,9 +352,5 @@ def test_sanitizers_clean(model: str) -> None:
     build/fuzz/driver_<model>), reports nothing."""
     fmu_path(model)
     exe = make_harness(f"driver_{model}")
-    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0",
-               UBSAN_OPTIONS="print_stacktrace=1")
-    r = subprocess.run([str(exe), "800"], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 0, r.stderr[-4000:]
-    assert "ERROR: AddressSanitizer" not in r.stderr and "runtime error" not in r.stderr
+    r = run_harness(exe, "800", timeout=300)
     assert "all expectations held" in r.stdout

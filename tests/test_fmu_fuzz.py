@@ -6,13 +6,12 @@ its full size (EJCOSIM_FULL_CAMPAIGNS=1)."""
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
 
 import pytest
-from conftest import BUILD, campaign, fmu_path, make_harness, require_tool
+from conftest import BUILD, SANITIZER_REPORTS, campaign, fmu_path, make_harness, require_tool, run_harness
 
 #: The suite's campaign: call sequences and state mutations per FMU (10 000 each with
 #: EJCOSIM_FULL_CAMPAIGNS=1, as `make fuzz` runs it), the seed, CPU seconds per sequence.
@@ -20,12 +19,6 @@ SEQUENCES, MUTATIONS, SEED, HANG_S = campaign(2_000, 10_000), campaign(2_000, 10
 #: libFuzzer executions per FMU in the suite.
 LIBFUZZER_RUNS = 3000
 
-SANITIZER_REPORTS = ("ERROR: AddressSanitizer", "runtime error", "ERROR: LeakSanitizer", "HANG")
-
-
-def _fuzz_env() -> dict[str, str]:
-    return dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0",
-                UBSAN_OPTIONS="print_stacktrace=1")
 
 
 @pytest.mark.slow
@@ -38,10 +31,7 @@ def test_grid_extremes_refused_cleanly(model: str) -> None:
     require_tool("gcc", "apt-get install gcc")
     fmu_path(model)
     exe = make_harness(f"fuzz_{model}")
-    r = subprocess.run([str(exe), str(SEED), "0", "0", str(HANG_S)],
-                       capture_output=True, text=True, env=_fuzz_env(), timeout=120)
-    assert r.returncode == 0, r.stdout + r.stderr[-4000:]
-    assert not any(s in r.stderr for s in SANITIZER_REPORTS), r.stderr[-4000:]
+    r = run_harness(exe, str(SEED), "0", "0", str(HANG_S), timeout=120)
     m = re.search(r"grid extremes \w+: cases=(\d+) restored=(\d+)", r.stdout)
     assert m, r.stdout
     cases, restored = map(int, m.groups())
@@ -55,11 +45,8 @@ def test_fuzz_campaign(model: str) -> None:
     require_tool("gcc", "apt-get install gcc")
     fmu_path(model)
     exe = make_harness(f"fuzz_{model}")
-    r = subprocess.run([str(exe), str(SEED), str(SEQUENCES), str(MUTATIONS),
-                        str(HANG_S)], capture_output=True, text=True, env=_fuzz_env(), timeout=1800)
+    r = run_harness(exe, str(SEED), str(SEQUENCES), str(MUTATIONS), str(HANG_S), timeout=1800)
     print("\n" + r.stdout.strip())
-    assert r.returncode == 0, r.stderr[-4000:]
-    assert not any(s in r.stderr for s in SANITIZER_REPORTS), r.stderr[-4000:]
     m = re.search(r"sequences=(\d+) mutations=(\d+) calls=(\d+) .* restored=(\d+) refused=(\d+) "
                   r"violations=(\d+)", r.stdout)
     assert m, r.stdout
