@@ -44,6 +44,7 @@ import numpy as np
 from ejcosim.formats.ssv import SSC_NS, SSV_NS, Parameter, ParameterSet, Unit  # noqa: F401 (SSC_NS, SSV_NS re-exported)
 from ejcosim.formats.ssv import parse_ssv as generic_parse_ssv
 from ejcosim.formats.ssv import ssv_string as generic_ssv_string
+from ejcosim.formats.ssv import write_ssv as generic_write_ssv
 from ejcosim.model.geometry import NJ
 from ejcosim.model.parameters import ALL_BASE_NAMES, BASE_NAMES
 
@@ -269,10 +270,7 @@ def ssv_string(p: PlantParameters) -> str:
 
 def write_ssv(p: PlantParameters, path: str | Path) -> Path:
     """Write ``p`` as an SSV file at ``path`` (parent folders created); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(ssv_string(p), encoding="utf-8")
-    return path
+    return generic_write_ssv(to_parameter_set(p), path)
 
 
 def from_parameter_set(ps: ParameterSet, file: str = "<ssv>") -> PlantParameters:
