@@ -31,7 +31,7 @@ from pathlib import Path
 from ejcosim.formats import limits as archives
 
 __all__ = ["BUILD_DESCRIPTION", "FMI2_FUNCTIONS", "FMI3_FUNCTIONS", "PLATFORMS", "build_description",
-           "build_note", "fmi2_functions", "fmi3_functions", "fmi_version", "note_flags", "pe_exports",
+           "build_note", "fmi_functions", "fmi_version", "note_flags", "pe_exports",
            "pe_imports", "rebuild", "source_files"]
 
 NOTE = "documentation/build.txt"
@@ -41,32 +41,21 @@ BUILD_DESCRIPTION = "sources/buildDescription.xml"
 PLATFORMS = {"2.0": ("linux64", "win64"), "3.0": ("x86_64-linux", "x86_64-windows")}
 
 
-def fmi2_functions(header: Path | None = None) -> list[str]:
-    """The functions an FMI 2.0 FMU exports, from ``fmi2Functions.h`` (fmpy's copy by default)."""
+def fmi_functions(version: int, header: Path | None = None) -> list[str]:
+    """The functions an FMI ``version`` (2 or 3) FMU exports, from ``fmi<version>Functions.h``
+    (fmpy's copy by default)."""
     if header is None:
         import fmpy
 
-        header = Path(fmpy.__file__).parent / "c-code" / "fmi2Functions.h"
-    text = Path(header).read_text()
-    return sorted(set(re.findall(r"FMI2_Export\s+fmi2\w+TYPE\s+(fmi2\w+)\s*;", text)))
+        header = Path(fmpy.__file__).parent / "c-code" / f"fmi{version}Functions.h"
+    declaration = rf"FMI{version}_Export\s+fmi{version}\w+TYPE\s+(fmi{version}\w+)\s*;"
+    return sorted(set(re.findall(declaration, Path(header).read_text())))
 
 
 #: The 44 FMI 2.0 functions (common, model exchange and co-simulation).
-FMI2_FUNCTIONS = fmi2_functions()
-
-
-def fmi3_functions(header: Path | None = None) -> list[str]:
-    """The functions an FMI 3.0 FMU exports, from ``fmi3Functions.h`` (fmpy's copy by default)."""
-    if header is None:
-        import fmpy
-
-        header = Path(fmpy.__file__).parent / "c-code" / "fmi3Functions.h"
-    text = Path(header).read_text()
-    return sorted(set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+)\s*;", text)))
-
-
+FMI2_FUNCTIONS = fmi_functions(2)
 #: The FMI 3.0 functions (common, model exchange, co-simulation, scheduled execution).
-FMI3_FUNCTIONS = fmi3_functions()
+FMI3_FUNCTIONS = fmi_functions(3)
 
 
 def fmi_version(model_description: bytes | str) -> str:
