@@ -149,16 +149,16 @@ $(foreach m,$(MODELS),$(eval $(call MODEL3_RULES,$(m))))
 
 # The fuzz harnesses on the FMI 3.0 entry points (tests/c/fuzz_fmi3.h adapts their FMI 2.0 calls).
 define FUZZ3_RULES
-build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
+build/fuzz/fuzz3_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$($(1)_FOBJ_gcc)
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_fmu.c fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi3_cs.c $$($(1)_FOBJ_gcc) -lm
 
-build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC))
+build/fuzz/libfuzz3_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h tests/c/fuzz_fmi3.h $$(B3_$(1))/fmu/modelDescription.xml $$($(1)_DEPS) fmu_src/common/fmi3_cs.c $$($(1)_FOBJ_clang)
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -DFUZZ_FMI3 -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -I$$(B3_$(1)) -o $$@ \
-	  tests/c/fuzz_deserialize.c fmu_src/common/fmi3_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC)) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi3_cs.c $$($(1)_FOBJ_clang) -lm
 endef
 
 # Fuzzing (the hostile-input campaign): tests/c/fuzz_fmu.c (seeded call sequences and state mutations) under gcc,
@@ -197,22 +197,25 @@ fuzz-objects-gcc: $(FUZZ_OBJ_gcc)
 fuzz-objects-clang: $(FUZZ_OBJ_clang)
 
 define FUZZ_RULES
-build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
+# the objects a harness of this FMU links, per sanitizer compiler: the shared ones and its own
+$(1)_FOBJ_gcc := $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
+$(1)_FOBJ_clang := $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC))
+build/fuzz/fuzz_$(1): tests/c/fuzz_fmu.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$($(1)_FOBJ_gcc)
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_fmu.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
+	  tests/c/fuzz_fmu.c fmu_src/common/fmi2_cs.c $$($(1)_FOBJ_gcc) -lm
 
-build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC))
+build/fuzz/libfuzz_$(1): tests/c/fuzz_deserialize.c tests/c/fuzz_common.h build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$($(1)_FOBJ_clang)
 	@mkdir -p $$(@D)
 	$$(if $$(CLANG),,$$(error clang not found: apt-get install clang-14 libclang-rt-14-dev))
 	$$(CLANG) $(FUZZ_FLAGS) -fsanitize=fuzzer,$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fuzz_deserialize.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_clang) $$(call fobjs,clang,$$($(1)_SRC)) -lm
+	  tests/c/fuzz_deserialize.c fmu_src/common/fmi2_cs.c $$($(1)_FOBJ_clang) -lm
 
 # the generic C driver (tests/c/fmu_driver.c: every FMI call in order, with its expectations)
-build/fuzz/driver_$(1): tests/c/fmu_driver.c build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC))
+build/fuzz/driver_$(1): tests/c/fmu_driver.c build/$(1)/fmu/modelDescription.xml $$($(1)_DEPS) $$($(1)_FOBJ_gcc)
 	@mkdir -p $$(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) -fsanitize=$(SANITIZERS) $$(INCLUDES) -Ifmu_src/$(1) -Ibuild/$(1) -o $$@ \
-	  tests/c/fmu_driver.c fmu_src/common/fmi2_cs.c $$(FUZZ_OBJ_gcc) $$(call fobjs,gcc,$$($(1)_SRC)) -lm
+	  tests/c/fmu_driver.c fmu_src/common/fmi2_cs.c $$($(1)_FOBJ_gcc) -lm
 endef
 $(foreach m,$(MODELS),$(eval $(call FUZZ_RULES,$(m))))
 $(foreach m,$(MODELS),$(eval $(call FUZZ3_RULES,$(m))))
