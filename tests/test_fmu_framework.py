@@ -56,19 +56,18 @@ def test_only_fmi2_symbols_exported(model: str) -> None:
 @pytest.mark.slow
 def test_no_writable_global_data(model: str, tmp_path: Path) -> None:
     """No global or static mutable state: no object file has a .data or .bss section of its own.
-    The sources every FMU shares are checked in the objects `make fmus` links (build/obj/linux64/),
-    the others compiled here with the FMUs' flags (the Makefile's CFLAGS_CODE)."""
+    The objects `make fmus` links (build/obj/linux64/: every source but the FMI entry points) are
+    checked as built; the entry points, which include the FMU's GUID, and the XML generator are
+    compiled here with the FMUs' flags (the Makefile's CFLAGS_CODE)."""
     flags = re.search(r"^CFLAGS_CODE := (.*)$", (ROOT / "Makefile").read_text(), re.M).group(1).split()  # type: ignore[union-attr]
     for src in _driver_sources(model):
-        shared = BUILD / "obj" / "linux64" / src.relative_to(ROOT / "fmu_src").with_suffix(".o")
-        if src.parent.name != model and src.name not in ("fmi2_cs.c", "fmi3_cs.c", "gen_model_description.c"):
-            assert shared.is_file(), f"{shared} is missing: run `make fmus`"
-            obj = shared
-        else:
+        obj = BUILD / "obj" / "linux64" / src.relative_to(ROOT / "fmu_src").with_suffix(".o")
+        if src.name in ("fmi2_cs.c", "fmi3_cs.c", "gen_model_description.c"):
             obj = tmp_path / (src.stem + ".o")
             subprocess.run(["gcc", *flags, "-fPIC", "-c", f"-I{FMI_HEADERS}", *FMU_SRC_INCLUDES,
                             f"-I{ROOT / 'fmu_src' / model}", f"-I{BUILD / model}", "-o", str(obj),
                             str(src)], check=True)
+        assert obj.is_file(), f"{obj} is missing: run `make fmus`"
         out = subprocess.run(["objdump", "-h", str(obj)], capture_output=True, text=True,
                              check=True).stdout
         for line in out.splitlines():
