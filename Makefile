@@ -39,7 +39,9 @@ WIN64_FOUND := $(shell command -v $(WIN64_CC) 2>/dev/null)
 CFLAGS_WIN64_CODE := $(CFLAGS_CODE) -D__USE_MINGW_ANSI_STDIO=1
 CFLAGS_WIN64 := $(CFLAGS_WIN64_CODE) $(WARN) -Wno-format
 # FMI 2.0 headers come from the installed fmpy package, never from a copy in this repository.
-FMI_HEADERS = $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
+# Asked of $(PY) once, at first use (the venv may not exist yet when the Makefile is read): a
+# Python start per compile command would cost 0.2-0.3 s each, 15 s of a build from scratch.
+FMI_HEADERS = $(eval FMI_HEADERS := $(shell $(PY) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))"))$(FMI_HEADERS)
 
 COMMON_SRC := fmu_src/common/fmi2_cs.c fmu_src/common/fmu_common.c
 COMMON_HDR := $(wildcard fmu_src/common/*.h)
