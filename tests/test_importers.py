@@ -166,12 +166,17 @@ def fmi4j_classpath() -> str:
     """Builds tests/java/fmi4j-master with Maven (FMI4j from Maven Central) once per session."""
     require_tool("java", "apt-get install openjdk-17-jdk-headless")
     mvn = require_tool("mvn", "apt-get install maven")
-    with lock("fmi4j"):  # target/ is shared: one test process builds it at a time
-        r = subprocess.run([mvn, "-q", "-B", "-f", str(FMI4J / "pom.xml"), "package"], capture_output=True,
-                           text=True, timeout=900)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     target = FMI4J / "target"
-    return f"{target / 'fmi4j-master.jar'}:{target / 'lib' / '*'}"
+    jar = target / "fmi4j-master.jar"
+    with lock("fmi4j"):  # target/ is shared: one test process builds it at a time
+        sources = [FMI4J / "pom.xml", *(f for f in (FMI4J / "src").rglob("*") if f.is_file())]
+        built = jar.is_file() and (target / "lib").is_dir() and \
+            jar.stat().st_mtime >= max(f.stat().st_mtime for f in sources)
+        if not built:  # Maven's own up-to-date check costs a JVM start (~3 s) per test process
+            r = subprocess.run([mvn, "-q", "-B", "-f", str(FMI4J / "pom.xml"), "package"],
+                               capture_output=True, text=True, timeout=900)
+            assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return f"{jar}:{target / 'lib' / '*'}"
 
 
 def _parameter_texts(ssp: object, models: dict) -> list[tuple[str, str, str, str]]:
@@ -211,8 +216,10 @@ def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock:
         lines.append(f"record {comp} {var}")
     cfg = work / "master.cfg"
     cfg.write_text("\n".join(lines) + "\n")
-    r = subprocess.run(["java", "-cp", classpath, "ejcosim.Fmi4jMaster", str(cfg)], capture_output=True,
-                       text=True, timeout=600)
+    # C1 only and the serial collector: a run of a few seconds is mostly the JVM's start, which the
+    # optimising compiler's threads double in CPU time; Java's double arithmetic is the same in both
+    r = subprocess.run(["java", "-XX:TieredStopAtLevel=1", "-XX:+UseSerialGC", "-cp", classpath,
+                        "ejcosim.Fmi4jMaster", str(cfg)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     rows = (work / "result.csv").read_text().splitlines()
     header = rows[0].split(",")
