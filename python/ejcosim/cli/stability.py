@@ -9,22 +9,16 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ejcosim.errors import EjcosimError, UsageError
-from ejcosim.stability.analysis import DEFAULT_SHAPE, GRID_JOINTS, Loop, analyse
-from ejcosim.stability.report import (
-    SECTION,
-    posture_lines,
-    replace_section,
-    uncertainty_lines,
-    unstable_mode,
-    workspace_lines,
-    workspace_map,
-)
-from ejcosim.stability.workspace import Workspace, check_postures, run_workspace
+from ejcosim.stability import DEFAULT_SHAPE, GRID_JOINTS
+
+if TYPE_CHECKING:  # the analysis (scipy, the loop model) is imported when the command runs
+    from ejcosim.stability.analysis import Loop
+    from ejcosim.stability.workspace import Workspace
 
 HELP = "stability of the sampled closed loop over the workspace and the model's uncertainty"
 
@@ -101,7 +95,17 @@ def run(a: argparse.Namespace, say: Callable[[str], Any] = print) -> int:
 
 
 def _run(a: argparse.Namespace, say: Callable[[str], Any]) -> int:
+    from ejcosim.stability.analysis import analyse
+    from ejcosim.stability.report import (
+        SECTION,
+        posture_lines,
+        replace_section,
+        unstable_mode,
+        workspace_lines,
+        workspace_map,
+    )
     from ejcosim.stability.setup import build_loop
+    from ejcosim.stability.workspace import run_workspace
 
     if a.draws < 1 or a.draws > 100000:
         raise UsageError(f"--draws {a.draws}: expected 1..100000")
@@ -155,6 +159,8 @@ def _run(a: argparse.Namespace, say: Callable[[str], Any]) -> int:
 def _extras(a: argparse.Namespace, loop: Loop, w: Workspace, say: Callable[[str], Any]) -> dict[str, Any]:
     """The optional parts: uncertainty, bands, certificate, design (each adds Markdown)."""
     from ejcosim.stability import uncertainty as un
+    from ejcosim.stability.report import uncertainty_lines
+    from ejcosim.stability.workspace import check_postures
 
     md: list[str] = []
     unstable = False

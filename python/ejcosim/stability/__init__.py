@@ -9,3 +9,10 @@
 * :mod:`.design` — robust TVFB gains and their co-simulated comparison with Table 2;
 * :mod:`.report` — the command ``ejcosim stability``: text, Markdown, the workspace map.
 """
+
+#: The workspace grid's joints (0-based): M_L and g_L do not depend on q1 (a rotation about the
+#: vertical) and joint 6's effect is small (the refinement varies it). Here, with the grid's default
+#: shape, so that the command line offers them without importing the analysis.
+GRID_JOINTS: tuple[int, ...] = (1, 2, 3, 4)
+#: Grid points over the joints of :data:`GRID_JOINTS` (``ejcosim stability --grid``).
+DEFAULT_SHAPE: tuple[int, ...] = (9, 9, 4, 4)

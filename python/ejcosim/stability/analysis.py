@@ -34,6 +34,7 @@ from ejcosim.model.closed_loop import MARGINAL, XP, Gains
 from ejcosim.model.geometry import JOINT_LIMITS, NJ
 from ejcosim.model.linear import linear_plant
 from ejcosim.model.paramsets import PlantParameters
+from ejcosim.stability import DEFAULT_SHAPE, GRID_JOINTS
 
 #: The ladder that brackets a margin's first crossing, and the bisection's relative tolerance.
 LADDER: tuple[float, ...] = (1.5, 2.0, 3.0, 5.0, 10.0, 20.0)
@@ -202,10 +203,6 @@ def modes(a: np.ndarray, Ts: float, n_G: np.ndarray) -> Modes:
 # -------------------------------------------------------------------------------- postures
 
 
-#: The grid's joints (0-based): M_L and g_L do not depend on q1 (a rotation about the vertical)
-#: and joint 6's effect is small (the refinement varies it).
-GRID_JOINTS: tuple[int, ...] = (1, 2, 3, 4)
-DEFAULT_SHAPE: tuple[int, ...] = (9, 9, 4, 4)
 
 
 def grid_axes(shape: tuple[int, ...] = DEFAULT_SHAPE) -> list[np.ndarray]:
