@@ -33,7 +33,9 @@ Sensitivities: the sample map's derivative is propagated exactly (internal diffe
 RK4): the right-hand side's Jacobians with respect to state, input and parameters come from one
 SX function (``rhs_jac``) called at the four RK4 stages, the products with the sensitivity
 matrix exploiting its sparsity; the whole sample map with sensitivities (~120 000 operations) is
-generated as C and compiled once (``gcc -O1``, ~30 s, cached on disk by a hash of the source).
+generated as C and compiled once (``gcc -Og``, ~18 s, cached on disk by a hash of the source).
+``-Og`` and not ``-O1``: the same speed of the straight-line code, in 60 % of the compile time (most
+of it register allocation), and the same doubles (neither contracts nor reorders arithmetic).
 """
 
 from __future__ import annotations
@@ -314,13 +316,13 @@ def _source_key(n_sub: int, flags: str) -> str:
     return h.hexdigest()[:16]
 
 
-def library_path(n_sub: int = 1, flags: str = "-O1") -> Path:
+def library_path(n_sub: int = 1, flags: str = "-Og") -> Path:
     """Where the compiled simulator for these settings is (or will be) cached."""
     return cbuild.library_path("ej_sim", _source_key(n_sub, flags))
 
 
-def compiled_library(n_sub: int = 1, flags: str = "-O1", progress=None) -> Path:
-    """The shared library of the simulator's functions: generated C compiled once (~20–30 s) and
+def compiled_library(n_sub: int = 1, flags: str = "-Og", progress=None) -> Path:
+    """The shared library of the simulator's functions: generated C compiled once (~18 s) and
     cached by :func:`_source_key` (:func:`ejcosim.master.cbuild.cached_library`). ``progress``: optional
     callable for status messages."""
 
