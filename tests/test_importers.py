@@ -194,9 +194,10 @@ def _parameter_texts(ssp: object, models: dict) -> list[tuple[str, str, str, str
     return out
 
 
-def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock: str,
-               columns: list[str]) -> np.ndarray:
-    """Runs the archive's FMUs (unchanged, extracted) with its parameters in the FMI4j master."""
+def _fmi4j_config(archive: Path, work: Path, algorithm: str, clock: str, columns: list[str]) -> Path:
+    """The FMI4j master's configuration of one run of the archive's FMUs (unchanged, extracted
+    into ``work``) with its parameters; the result goes to ``work/result.csv``."""
+    work.mkdir(parents=True, exist_ok=True)
     ssp = read_ssp(archive)
     models = check_ssp(ssp)
     de = ssp.ssd.default_experiment
@@ -216,11 +217,11 @@ def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock:
         lines.append(f"record {comp} {var}")
     cfg = work / "master.cfg"
     cfg.write_text("\n".join(lines) + "\n")
-    # C1 only and the serial collector: a run of a few seconds is mostly the JVM's start, which the
-    # optimising compiler's threads double in CPU time; Java's double arithmetic is the same in both
-    r = subprocess.run(["java", "-XX:TieredStopAtLevel=1", "-XX:+UseSerialGC", "-cp", classpath,
-                        "ejcosim.Fmi4jMaster", str(cfg)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return cfg
+
+
+def _fmi4j_result(work: Path, columns: list[str]) -> np.ndarray:
+    """The result of a run configured by :func:`_fmi4j_config` (hex doubles, exactly)."""
     rows = (work / "result.csv").read_text().splitlines()
     header = rows[0].split(",")
     assert header == ["time", *columns]
@@ -231,16 +232,47 @@ def _fmi4j_run(classpath: str, archive: Path, work: Path, algorithm: str, clock:
     return out
 
 
+def _fmi4j_runs(classpath: str, runs: list[tuple[Path, Path, str, str, list[str]]]) -> list[np.ndarray]:
+    """Runs (archive, work folder, algorithm, clock, recorded columns) in the FMI4j master, one
+    after the other in one JVM, each with its own FMU instances; their results in order."""
+    cfgs = [str(_fmi4j_config(*run)) for run in runs]
+    # C1 only and the serial collector: a run of a few seconds is mostly the JVM's start, which the
+    # optimising compiler's threads double in CPU time; Java's double arithmetic is the same in both
+    r = subprocess.run(["java", "-XX:TieredStopAtLevel=1", "-XX:+UseSerialGC", "-cp", classpath,
+                        "ejcosim.Fmi4jMaster", *cfgs], capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return [_fmi4j_result(work, columns) for _, work, _, _, columns in runs]
+
+
+#: The FMI4j runs of this module's tests: the paper's archives in every algorithm and clock, the
+#: elastic-FF archive in both algorithms (the float clock), as (archive, algorithm, clock).
+FMI4J_RUNS = tuple((e, a, c) for e in EXPERIMENT_NAMES for a in ALGORITHMS for c in CLOCKS) + tuple(
+    ("PTP_elastic", a, "float") for a in ALGORITHMS)
+
+
+@pytest.fixture(scope="module")
+def fmi4j_results(packed: dict[str, Path], fmi4j_classpath: str,
+                  tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str, str], np.ndarray]:
+    """The results of :data:`FMI4J_RUNS` (recording the columns of the master's run each test
+    compares with), all in one JVM."""
+    work = tmp_path_factory.mktemp("fmi4j")
+    runs = []
+    for e, a, c in FMI4J_RUNS:
+        ref = _elastic_master(str(packed[e]), a) if e in ELASTIC_NAMES else _master_run(str(packed[e]), a, c)
+        runs.append((packed[e], work / f"{e}-{a}-{c}", a, c, _signal_columns(ref)))
+    return dict(zip(FMI4J_RUNS, _fmi4j_runs(fmi4j_classpath, runs), strict=True))
+
+
 @pytest.mark.parametrize("clock", CLOCKS)
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.parametrize("experiment", EXPERIMENT_NAMES)
 @pytest.mark.slow
 def test_fmi4j_equals_the_master(experiment: str, algorithm: str, clock: str, packed: dict[str, Path],
-                                 fmi4j_classpath: str, tmp_path: Path) -> None:
+                                 fmi4j_results: dict[tuple[str, str, str], np.ndarray]) -> None:
     """FMI4j 0.38.0 (JNI) drives the archive's FMUs with the same algorithm and clock as the project's
     master: bit-identical theta_M, u and p_tip, Jacobi and Gauss-Seidel, under every clock."""
     ref = _master_run(str(packed[experiment]), algorithm, clock)
-    got = _fmi4j_run(fmi4j_classpath, packed[experiment], tmp_path, algorithm, clock, _signal_columns(ref))
+    got = fmi4j_results[experiment, algorithm, clock]
     assert np.array_equal(got["time"], ref["time"])  # the same clock
     print(f"\nFMI4j 0.38.0, {experiment}, {algorithm}, clock {clock}:")
     _assert_identical(got, ref, "FMI4j vs master")
@@ -382,13 +414,12 @@ def _assert_same(a: np.ndarray, b: np.ndarray, what: str) -> None:
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 @pytest.mark.slow
-def test_elastic_archive_in_fmi4j(algorithm: str, packed: dict[str, Path], fmi4j_classpath: str,
-                                  tmp_path: Path) -> None:
+def test_elastic_archive_in_fmi4j(algorithm: str, packed: dict[str, Path],
+                                  fmi4j_results: dict[tuple[str, str, str], np.ndarray]) -> None:
     """FMI4j drives PTP_elastic.ssp's FMUs with the archive's parameters: bit-identical to the
     project's master in both algorithms, <= 5 um during the motion."""
     ref = _elastic_master(str(packed["PTP_elastic"]), algorithm)
-    got = _fmi4j_run(fmi4j_classpath, packed["PTP_elastic"], tmp_path, algorithm, "float",
-                     _signal_columns(ref))
+    got = fmi4j_results["PTP_elastic", algorithm, "float"]
     _assert_same(got, ref, f"FMI4j, {algorithm}")
     assert _tip_error(got) <= TIP_LIMIT
 

@@ -30,7 +30,7 @@ from ejcosim.master.fmu import FMU
 from ejcosim.master.loader import master_for, run_ssp
 from ejcosim.master.units import UnitConversion, UnitMismatch, UnitWarning, match_units
 from ejcosim.system.archives import pack
-from test_importers import _fmi4j_run, fmi4j_classpath  # noqa: F401 - FMI4j's master and its build fixture
+from test_importers import _fmi4j_runs, fmi4j_classpath  # noqa: F401 - FMI4j's master and its build fixture
 
 FT = "Feedthrough"
 MODEL = ROOT / "tests" / "supplier_fmu"
@@ -369,12 +369,11 @@ def test_gauss_seidel_is_bit_identical_with_fmi4j(archives: dict[str, Path], fmi
     classpath = fmi4j_classpath
     ref = _run(archives["last"], "gauss-seidel")
     columns = list(ref.dtype.names[1:])
-    (tmp_path / "a").mkdir()
-    (tmp_path / "b").mkdir()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnitWarning)
-        got = _fmi4j_run(classpath, archives["fmi4j"], tmp_path / "a", "gauss-seidel", "float", columns)
-        file_order = _fmi4j_run(classpath, archives["last"], tmp_path / "b", "gauss-seidel", "float", columns)
+        got, file_order = _fmi4j_runs(classpath, [
+            (archives["fmi4j"], tmp_path / "a", "gauss-seidel", "float", columns),
+            (archives["last"], tmp_path / "b", "gauss-seidel", "float", columns)])
     _assert_identical(got, ref, "FMI4j (pass-through before the plant) vs master (Gauss-Seidel)")
     print("\nFMI4j Gauss-Seidel, pass-through listed before the plant: bit-identical with the master")
     assert not np.array_equal(file_order["ElasticJointRobot.theta_M[1]"], ref["ElasticJointRobot.theta_M[1]"])

@@ -19,8 +19,10 @@ import no.ntnu.ihb.fmi4j.importer.fmi2.Fmu;
  * ejcosim's fmpy master (python/ejcosim/master.py), so that the FMUs' results can be compared bit
  * for bit across importers.
  *
- * <p>Usage: {@code java -cp fmi4j-master.jar:lib/* ejcosim.Fmi4jMaster CONFIG}. CONFIG is a text
- * file, one directive per line (written by tests/test_importers.py from an SSP archive):
+ * <p>Usage: {@code java -cp fmi4j-master.jar:lib/* ejcosim.Fmi4jMaster CONFIG...}: one run per
+ * CONFIG, in turn, each with its own FMU instances (one JVM for several runs: its start is most of
+ * a short run's cost). CONFIG is a text file, one directive per line (written by
+ * tests/test_importers.py from an SSP archive):
  * <pre>
  *   fmu NAME PATH                    a component (the order of these lines is the step order)
  *   set NAME VAR Real|Integer|Boolean VALUE   a parameter, set before fmi2SetupExperiment
@@ -90,10 +92,15 @@ public final class Fmi4jMaster {
     }
 
     public static void main(String[] args) throws IOException {
-        if (args.length != 1) {
-            System.err.println("usage: Fmi4jMaster CONFIG");
+        if (args.length < 1) {
+            System.err.println("usage: Fmi4jMaster CONFIG...");
             System.exit(2);
         }
+        for (String config : args) run(config);
+    }
+
+    /** One run: the FMUs, parameters, wiring, algorithm and clock of the file {@code config}. */
+    private static void run(String config) throws IOException {
         Map<String, Comp> comps = new LinkedHashMap<>();
         Map<String, Map<String, List<String[]>>> wiring = new LinkedHashMap<>(); // dst -> src -> [svar, dvar]
         List<String[]> sets = new ArrayList<>();
@@ -101,7 +108,7 @@ public final class Fmi4jMaster {
         double t0 = 0.0, h = 0.0;
         long n = 0;
         String algorithm = "gauss-seidel", clock = "float", out = null;
-        for (String line : Files.readAllLines(Path.of(args[0]), StandardCharsets.UTF_8)) {
+        for (String line : Files.readAllLines(Path.of(config), StandardCharsets.UTF_8)) {
             String[] w = line.trim().split("\\s+");
             if (w.length == 0 || w[0].isEmpty() || w[0].startsWith("#")) continue;
             switch (w[0]) {
@@ -118,10 +125,10 @@ public final class Fmi4jMaster {
                 case "algorithm": algorithm = w[1]; break;
                 case "clock": clock = w[1]; break;
                 case "out": out = w[1]; break;
-                default: throw new IllegalArgumentException(args[0] + ": unknown directive " + w[0]);
+                default: throw new IllegalArgumentException(config + ": unknown directive " + w[0]);
             }
         }
-        if (out == null || h <= 0 || n < 1) throw new IllegalArgumentException(args[0] + ": out, step and steps are required");
+        if (out == null || h <= 0 || n < 1) throw new IllegalArgumentException(config + ": out, step and steps are required");
         for (Map.Entry<String, Map<String, List<String[]>>> e : wiring.entrySet()) {
             Comp dst = comps.get(e.getKey());
             for (Map.Entry<String, List<String[]>> s : e.getValue().entrySet()) {
