@@ -185,6 +185,7 @@ def run(a: argparse.Namespace) -> int:
     from ejcosim.model.paramsets import read_ssv
 
     cfg = config_from(a)
+    a.out.mkdir(parents=True, exist_ok=True)  # before the run: a folder that cannot be made fails now
     if a.acquire_only:
         if a.data is not None:
             raise UsageError("--acquire-only runs the FMU; it takes no --data")
