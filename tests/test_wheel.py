@@ -248,7 +248,7 @@ def test_installed_commands_run_from_an_empty_folder(installed: Installed) -> No
 
 
 def test_export_gives_the_checkout_fmus_and_runs_in_libcosim(installed: Installed) -> None:
-    """``export --out parts``: the FMUs byte for byte those of ``make fmus``, ``fmpy validate``
+    """``export --out parts``: the FMUs byte for byte those of ``make fmus``, fmpy's validation
     clean on each; the archives byte for byte those that ``make ssp`` packs from the checkout;
     ``validate-ssv`` accepts the exported nominal set; the exported ``PTP.ssp`` runs in libcosim,
     bit for bit as the Jacobi master with libcosim's clock."""
@@ -256,11 +256,15 @@ def test_export_gives_the_checkout_fmus_and_runs_in_libcosim(installed: Installe
 
     installed("export", "--out", "parts")
     parts = installed.cwd / "parts"
+    exported = [parts / f"{sub}{m}.fmu" for sub in ("", "fmi3/") for m in MODELS]
+    # the venv's fmpy validates each (what `fmpy validate` runs, for all eight in one process)
+    code = ("import sys\nfrom fmpy.validation import validate_fmu\n"
+            "for f in sys.argv[1:]:\n    p = validate_fmu(f)\n    print(f, len(p), *p, sep='\\t')")
+    r = installed("-c", code, *map(str, exported), program="python")
+    assert r.stdout.splitlines() == [f"{f}\t0" for f in exported], r.stdout
     for sub in ("", "fmi3/"):
         for m in MODELS:
             assert (parts / f"{sub}{m}.fmu").read_bytes() == (FMUS / f"{sub}{m}.fmu").read_bytes(), m
-            r = installed("validate", str(parts / f"{sub}{m}.fmu"), program="fmpy")
-            assert r.stdout.strip() == "No problems found.", r.stdout
         packed = pack(installed.work / "make_ssp" / sub, FMUS / sub, ROOT / "ssp", quiet=True)
         assert {p.name for p in packed} >= {"PTP.ssp", "CP.ssp"}
         for p in packed:
