@@ -262,9 +262,9 @@ def test_export_gives_the_checkout_fmus_and_runs_in_libcosim(installed: Installe
             "for f in sys.argv[1:]:\n    p = validate_fmu(f)\n    print(f, len(p), *p, sep='\\t')")
     r = installed("-c", code, *map(str, exported), program="python")
     assert r.stdout.splitlines() == [f"{f}\t0" for f in exported], r.stdout
+    for f in exported:
+        assert f.read_bytes() == (FMUS / f.relative_to(parts)).read_bytes(), f
     for sub in ("", "fmi3/"):
-        for m in MODELS:
-            assert (parts / f"{sub}{m}.fmu").read_bytes() == (FMUS / f"{sub}{m}.fmu").read_bytes(), m
         packed = pack(installed.work / "make_ssp" / sub, FMUS / sub, ROOT / "ssp", quiet=True)
         assert {p.name for p in packed} >= {"PTP.ssp", "CP.ssp"}
         for p in packed:

@@ -316,12 +316,16 @@ def _source_key(n_sub: int, flags: str) -> str:
     return h.hexdigest()[:16]
 
 
-def library_path(n_sub: int = 1, flags: str = "-Og") -> Path:
+#: The compiler flags of the simulator (module docstring: why ``-Og``).
+FLAGS = "-Og"
+
+
+def library_path(n_sub: int = 1, flags: str = FLAGS) -> Path:
     """Where the compiled simulator for these settings is (or will be) cached."""
     return cbuild.library_path("ej_sim", _source_key(n_sub, flags))
 
 
-def compiled_library(n_sub: int = 1, flags: str = "-Og", progress=None) -> Path:
+def compiled_library(n_sub: int = 1, flags: str = FLAGS, progress=None) -> Path:
     """The shared library of the simulator's functions: generated C compiled once (~18 s) and
     cached by :func:`_source_key` (:func:`ejcosim.master.cbuild.cached_library`). ``progress``: optional
     callable for status messages."""

@@ -203,8 +203,6 @@ def modes(a: np.ndarray, Ts: float, n_G: np.ndarray) -> Modes:
 # -------------------------------------------------------------------------------- postures
 
 
-
-
 def grid_axes(shape: tuple[int, ...] = DEFAULT_SHAPE) -> list[np.ndarray]:
     """The grid's values (rad) per joint of :data:`GRID_JOINTS`: evenly over the joint limits;
     a joint whose range spans a full turn (joint 4) evenly over one turn."""

@@ -16,7 +16,7 @@ import no.ntnu.ihb.fmi4j.importer.fmi2.Fmu;
 
 /**
  * A fixed-step co-simulation master on FMI4j (info.laht.fmi4j:fmi-import): the same algorithms as
- * ejcosim's fmpy master (python/ejcosim/master.py), so that the FMUs' results can be compared bit
+ * ejcosim's fmpy master (python/ejcosim/master/), so that the FMUs' results can be compared bit
  * for bit across importers.
  *
  * <p>Usage: {@code java -cp fmi4j-master.jar:lib/* ejcosim.Fmi4jMaster CONFIG...}: one run per
